@@ -2,8 +2,12 @@
 gripper folders and the on-disk cache. Every other module asks here, none derives a folder
 from its own ``__file__``.
 
-Environment variables: ``MGG_HOME`` (the folder holding the built-in data; default: the source
-checkout mgg was installed from with ``pip install -e .``), ``MGG_GRIPPERS`` (user gripper
+The built-in data is found, in this order, under ``$MGG_HOME``; in the installed package
+(``mgg/_data/``, where a wheel or ``pip install .`` puts it); in the source checkout mgg was
+installed from with ``pip install -e .`` (the repository's top level).
+
+Environment variables: ``MGG_HOME`` (a folder holding ``grippers/``, ``objects/`` and
+``configs/``, overriding the built-in data), ``MGG_GRIPPERS`` (user gripper
 folders, ``os.pathsep``-separated; default ``~/.local/share/mgg/grippers``), ``MGG_CACHE``
 (default ``~/.cache/mgg``). They are read at each call, never at import.
 """
@@ -15,19 +19,25 @@ from pathlib import Path
 
 from mgg.errors import MggError
 
+_PACKAGE = Path(__file__).resolve().parent
+
 
 def project_root() -> Path:
-    """The folder holding ``grippers/``, ``objects/`` and ``configs/``.
-
-    ``$MGG_HOME`` if set, else the source checkout the package was installed from
-    (``pip install -e .``).
-    """
+    """The folder holding ``grippers/``, ``objects/`` and ``configs/``: ``$MGG_HOME`` if set,
+    else the installed package's ``_data/`` (wheel), else the source checkout (editable)."""
     env = os.environ.get("MGG_HOME")
-    root = Path(env).expanduser() if env else Path(__file__).resolve().parent.parent
-    if not (root / "grippers").is_dir():
-        raise MggError(f"built-in data not found under {root} (no grippers/ folder); install mgg from "
-                       "a clone with `pip install -e .`, or set MGG_HOME to the clone's folder")
-    return root
+    if env:
+        root = Path(env).expanduser()
+        if not (root / "grippers").is_dir():
+            raise MggError(f"MGG_HOME={env}: no grippers/ folder there; point MGG_HOME at a folder "
+                           "holding grippers/, objects/ and configs/, or unset it")
+        return root
+    for root in (_PACKAGE / "_data", _PACKAGE.parent):
+        if (root / "grippers").is_dir() and (root / "configs").is_dir():
+            return root
+    raise MggError(f"built-in data not found (no {_PACKAGE / '_data'}, no checkout above "
+                   f"{_PACKAGE}); reinstall mgg (`pip install mgg-*.whl` or `pip install .`), or "
+                   "set MGG_HOME to a folder holding grippers/, objects/ and configs/")
 
 
 def builtin_grippers_dir() -> Path:

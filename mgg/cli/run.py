@@ -10,7 +10,9 @@ from mgg.cli.running import command_argv, execute, exit_if_failed
 
 
 @click.command("run")
-@click.argument("config", required=False, default="quick")
+@click.argument("config", required=False, default=None)
+@click.option("-c", "--config", "config_opt", default=None,
+              help="Config name in configs/ (quick, default) or a TOML file; the same as CONFIG.")
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: the config's output.dir). Rerun into the same folder "
                    "to resume.")
@@ -24,17 +26,22 @@ from mgg.cli.running import command_argv, execute, exit_if_failed
 @click.option("--seed", type=int, default=None, help="Run seed (default: run.seed).")
 @click.option("--progress/--no-progress", default=None,
               help="Show the progress bar (default: when stderr is a terminal).")
-def run_cmd(config: str, out: Path | None, jobs: int | None, executor: str | None,
+def run_cmd(config: str | None, config_opt: str | None, out: Path | None, jobs: int | None, executor: str | None,
             address: str | None, seed: int | None, progress: bool | None) -> None:
     """Run the whole pipeline for CONFIG (a TOML file or a name in configs/: quick, default).
 
     Writes every shard, manifest.json, config.toml, run.log and the stats into one folder.
     Killed or interrupted, the same command resumes where it stopped.
+
+    Example: mgg run quick --out runs/quick
     """
     from mgg.config import load_config, override
     from mgg.errors import ConfigError
     from mgg.pipeline.plan import plan_run
 
+    if config and config_opt and config != config_opt:
+        raise ConfigError(f"two configs given ({config} and -c {config_opt}); give one")
+    config = config or config_opt or "quick"
     cfg = load_config(config)
     cfg = override(cfg, executor__jobs=jobs, executor__kind=executor, executor__address=address,
                    run__seed=seed)
