@@ -1,13 +1,25 @@
-"""Benchmark of the generate stage's planner: candidates per second per core, and scaling.
+"""Benchmark of the generate stage's planner: candidates per CPU-second, stage split, quality.
 
-Runs the planner in this process (one core: BLAS threads are pinned to 1) for a parallel
-gripper and for the Shadow hand on a built-in object, for 1k, 2k, 4k and 8k candidates, and
-prints one row per run plus the time split (annealing, closing, scoring). The object is
-prepared (or loaded from the cache) before timing starts.
+Each (object, gripper) pair is planned in its own subprocess on one core (BLAS threads pinned
+to 1), with the object prepared (or loaded from the cache) and the planner built before the
+clock starts. One row per pair and code version:
 
-    python scripts/bench_generate.py                       # franka and shadow, 1k..8k
-    python scripts/bench_generate.py --grippers franka --sizes 1000,8000 --object mug
-    python scripts/bench_generate.py --chains 1024 --steps 100
+* ``cand/CPU-s``: candidates per CPU-second of ``plan()`` (``time.process_time``), and
+  ``setup``: the CPU seconds of building the planner for the pair (paid once per pair);
+* the stage split of the plan's time: annealing, closing (auto-grasp, exact and MuJoCo
+  checks), scoring (energy and epsilon), de-duplication, in percent;
+* ``evals/cand``: annealing evaluations per kept candidate;
+* contact energy after closing of the kept candidates: 10 %, 50 % and 90 % quantiles; the
+  share with epsilon > 0.
+
+``--baseline DIR`` runs every pair a second time with the package imported from DIR (a git
+worktree of an earlier commit: ``git worktree add /tmp/planner0 <commit>``), alternating with
+the current code, and prints the ratio of the candidates per CPU-second, so that before and
+after come from the same run on the same (shared, noisy) machine.
+
+    python scripts/bench_generate.py                                  # 4 hands x mug, cube
+    python scripts/bench_generate.py --grippers franka --objects mug -n 8000
+    python scripts/bench_generate.py --baseline /tmp/planner0
 """
 
 from __future__ import annotations
@@ -18,22 +30,21 @@ for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_v, "1")
 
 import argparse  # noqa: E402
+import json  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+STAGES = (("anneal_s", "anneal"), ("autograsp_s", "close"), ("score_s", "score"), ("dedup_s", "dedup"))
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--grippers", default="franka,shadow")
-    ap.add_argument("--object", default="cube_5cm", help="a built-in object id")
-    ap.add_argument("--sizes", default="1000,2000,4000,8000", help="candidates per run")
-    ap.add_argument("--chains", type=int, default=None, help="planner.chains (default: config)")
-    ap.add_argument("--steps", type=int, default=None, help="planner.steps (default: config)")
-    ap.add_argument("--config", default=None, help="config name or TOML file")
-    ap.add_argument("--seed", type=int, default=0)
-    args = ap.parse_args()
 
+def measure(gripper_name: str, object_id: str, n: int, seed: int, chains: int | None,
+            steps: int | None) -> dict:
+    """Plan n candidates of one pair in this process; the figures as a dict."""
+    import mgg
     from mgg.config import load_config, override
     from mgg.grippers.registry import get_gripper
     from mgg.objects.loaders import find_object
@@ -41,30 +52,95 @@ def main() -> None:
     from mgg.planner.planner import GraspPlanner
     from mgg.seeding import derive_seed
 
-    cfg = override(load_config(args.config), planner__chains=args.chains, planner__steps=args.steps)
-    obj = prepare_object(find_object(args.object), cfg.objects)
-    sizes = [int(s) for s in args.sizes.split(",") if s]
-    print(f"object {args.object} ({len(obj.parts)} convex parts), chains {cfg.planner.chains}, "
-          f"steps {cfg.planner.steps}, one core")
-    print(f"{'gripper':<10} {'N':>6} {'seconds':>8} {'cand/s':>7} {'us/eval':>8} {'evals/cand':>10} "
-          f"{'rounds':>6} {'anneal':>7} {'close':>6} {'score':>6} {'eps>0':>6} {'E med':>6}")
-    for name in [g for g in args.grippers.split(",") if g]:
-        gripper = get_gripper(name)
-        planner = GraspPlanner(gripper, obj, cfg.planner)
-        for n in sizes:
-            rng = np.random.default_rng(derive_seed(args.seed, "generate", obj.id, gripper.name))
-            t0 = time.process_time()
-            w0 = time.perf_counter()
-            cand = planner.plan(n, rng)
-            cpu = time.process_time() - t0
-            wall = time.perf_counter() - w0
-            s = cand.stats
-            print(f"{name:<10} {len(cand):>6} {cpu:>8.1f} {len(cand) / cpu:>7.1f} "
-                  f"{1e6 * s['anneal_s'] / max(s['evaluations'], 1):>8.1f} "
-                  f"{s['evaluations'] / max(len(cand), 1):>10.0f} {s['rounds']:>6} "
-                  f"{s['anneal_s']:>7.1f} {s['autograsp_s']:>6.1f} {s['score_s']:>6.1f} "
-                  f"{np.mean(cand['epsilon'] > 0):>6.1%} {np.median(cand['energy']):>6.1f}"
-                  + (f"  (wall {wall:.1f} s)" if wall > 1.3 * cpu else ""), flush=True)
+    cfg = override(load_config(None), planner__chains=chains, planner__steps=steps)
+    obj = prepare_object(find_object(object_id), cfg.objects)
+    gripper = get_gripper(gripper_name)
+    t0 = time.process_time()
+    planner = GraspPlanner(gripper, obj, cfg.planner)
+    setup = time.process_time() - t0
+    rng = np.random.default_rng(derive_seed(seed, "generate", obj.id, gripper.name))
+    t0, w0 = time.process_time(), time.perf_counter()
+    cand = planner.plan(n, rng)
+    cpu, wall = time.process_time() - t0, time.perf_counter() - w0
+    s = cand.stats
+    stage_total = sum(float(s.get(k, 0.0)) for k, _ in STAGES) or 1.0
+    e = np.asarray(cand["energy"], dtype=float)
+    q = np.quantile(e, [0.1, 0.5, 0.9]).tolist() if len(e) else [float("nan")] * 3
+    return {"package": str(Path(mgg.__file__).resolve().parent), "gripper": gripper_name, "object": object_id, "parts": len(obj.parts),
+            "faces": len(obj.mesh.faces), "n": len(cand), "cpu": cpu, "wall": wall, "setup": setup,
+            "split": {lab: float(s.get(k, 0.0)) / stage_total for k, lab in STAGES},
+            "evals_per_cand": s["evaluations"] / max(len(cand), 1), "rounds": s["rounds"],
+            "chains": s["chains"], "energy_q": q,
+            "eps_pos": float(np.mean(cand["epsilon"] > 0)) if len(cand) else float("nan")}
+
+
+def run_worker(tree: Path | None, args, gripper: str, obj: str) -> dict:
+    """One measurement in a fresh interpreter; ``tree``: import mgg from there (a worktree)."""
+    env = dict(os.environ)
+    if tree is not None:
+        env["PYTHONPATH"] = str(tree) + os.pathsep + env.get("PYTHONPATH", "")
+    cmd = [sys.executable, __file__, "--worker", gripper, obj, "-n", str(args.n), "--seed", str(args.seed)]
+    if args.chains:
+        cmd += ["--chains", str(args.chains)]
+    if args.steps:
+        cmd += ["--steps", str(args.steps)]
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
+    if out.returncode != 0:
+        raise SystemExit(f"bench_generate: error: {gripper} on {obj} ({tree or 'this tree'}) failed:\n"
+                         f"{out.stderr[-2000:]}")
+    res = json.loads(out.stdout.strip().splitlines()[-1])
+    want = (tree if tree is not None else Path(__file__).resolve().parent.parent) / "mgg"
+    if Path(res["package"]) != want.resolve():
+        raise SystemExit(f"bench_generate: error: the worker imported mgg from {res['package']}, not {want}")
+    return res
+
+
+HEADER = (f"{'object':<13} {'gripper':<9} {'code':<6} {'N':>5} {'cand/CPU-s':>10} {'setup':>6} "
+          f"{'anneal':>6} {'close':>6} {'score':>6} {'dedup':>6} {'evals/cand':>10} "
+          f"{'E p10':>6} {'E p50':>6} {'E p90':>6} {'eps>0':>6}")
+
+
+def row(r: dict, code: str) -> str:
+    sp = r["split"]
+    q = r["energy_q"]
+    wall = f"  (wall {r['wall']:.0f} s)" if r["wall"] > 1.3 * r["cpu"] else ""
+    return (f"{r['object']:<13} {r['gripper']:<9} {code:<6} {r['n']:>5} {r['n'] / r['cpu']:>10.1f} "
+            f"{r['setup']:>6.1f} {sp['anneal']:>6.0%} {sp['close']:>6.0%} {sp['score']:>6.0%} "
+            f"{sp['dedup']:>6.0%} {r['evals_per_cand']:>10.0f} {q[0]:>6.1f} {q[1]:>6.1f} {q[2]:>6.1f} "
+            f"{r['eps_pos']:>6.1%}{wall}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--grippers", default="barrett,franka,shadow,allegro")
+    ap.add_argument("--objects", default="mug,cube_5cm", help="built-in object ids")
+    ap.add_argument("-n", type=int, default=1000, help="candidates per pair")
+    ap.add_argument("--baseline", type=Path, default=None,
+                    help="a source tree (git worktree) of the code to compare against")
+    ap.add_argument("--chains", type=int, default=None, help="planner.chains (default: config)")
+    ap.add_argument("--steps", type=int, default=None, help="planner.steps (default: config)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--worker", nargs=2, metavar=("GRIPPER", "OBJECT"), help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.worker:
+        print(json.dumps(measure(*args.worker, args.n, args.seed, args.chains, args.steps)))
+        return
+    if args.baseline is not None and not (args.baseline / "mgg" / "__init__.py").is_file():
+        raise SystemExit(f"bench_generate: error: --baseline {args.baseline} holds no mgg package; "
+                         "make one with `git worktree add /tmp/planner0 <commit>`")
+    print(f"{args.n} candidates per pair, seed {args.seed}, one core, CPU seconds (process_time); "
+          "split: share of the plan's stage time")
+    print(HEADER)
+    for obj in [o for o in args.objects.split(",") if o]:
+        for g in [g for g in args.grippers.split(",") if g]:
+            after = run_worker(None, args, g, obj)
+            line = row(after, "now")
+            if args.baseline is not None:
+                before = run_worker(args.baseline, args, g, obj)
+                print(row(before, "before"))
+                ratio = (after["n"] / after["cpu"]) / (before["n"] / before["cpu"])
+                line += f"  x{ratio:.2f}"
+            print(line, flush=True)
 
 
 if __name__ == "__main__":

@@ -8,6 +8,11 @@ with unit total normal force), or -1 if the origin is not strictly inside (no fo
 Torques are divided by the object's radius so that forces and torques are commensurable
 (GraspIt! divides by the object's maximum radius in the same way).
 
+Whether the origin is inside the hull at all (force closure) is decided first, for many grasps
+at once, by one linear program per batch (:func:`force_closure`, scipy's HiGHS): a fraction of
+a millisecond per grasp against several for the hull. Only the grasps in force closure get
+their hull (Qhull, joggled input: same facets to 1e-7, about half the time of exact merging).
+
 The contacts are where the gripper's collision geometry touches the object (as GraspIt! finds
 them by collision detection after closing), not the spec's virtual contacts: a finger link
 touches the object where its geometry does, which for a capsule phalanx at an angle to a face
@@ -86,15 +91,80 @@ def contact_wrenches(points: np.ndarray, normals: np.ndarray, center: np.ndarray
     return np.concatenate([f, tau], axis=-1).reshape(-1, 6)
 
 
-def epsilon_l1(wrenches: np.ndarray) -> float:
-    """Ferrari-Canny L1 epsilon of a set of wrenches (M, 6); -1 if the origin is outside their hull."""
+#: grasps per linear program of :func:`force_closure` (HiGHS's time per grasp is lowest here)
+LP_BATCH = 64
+#: an LP margin (the smallest convex weight of a wrench) above this is force closure
+_LP_TOL = 1e-9
+
+
+def _spans(w: np.ndarray) -> bool:
+    """Whether wrenches w (M, 6) affinely span the wrench space (else the origin is on no interior)."""
+    return len(w) >= 7 and np.linalg.matrix_rank(np.hstack([w, np.ones((len(w), 1))]), tol=1e-9) == 7
+
+
+def _closure_lp(sets: list[np.ndarray]) -> np.ndarray | None:
+    """One LP for wrench sets that each affinely span R^6: (K,) margins, or None if HiGHS fails.
+
+    For each set (M, 6): maximise s over convex weights lambda = s + mu_i (mu >= 0, sum = 1)
+    with sum lambda_i w_i = 0. The origin is strictly inside the set's hull exactly when s > 0
+    (every wrench has a positive weight). The sets share nothing, so maximising the sum of
+    their s maximises each one.
+    """
+    import scipy.sparse as sp
+    from scipy.optimize import linprog
+
+    nv = np.array([len(w) + 1 for w in sets])
+    off = np.concatenate([[0], np.cumsum(nv)])
+    rows, cols, vals = [], [], []
+    for k, w in enumerate(sets):
+        m, o, b = len(w), off[k], 7 * k
+        rows += [np.repeat(b + np.arange(6), m), b + np.arange(6), np.full(m + 1, b + 6)]
+        cols += [np.tile(o + np.arange(m), 6), np.full(6, o + m), o + np.arange(m + 1)]
+        vals += [w.T.ravel(), w.sum(axis=0), np.r_[np.ones(m), float(m)]]
+    a = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                      shape=(7 * len(sets), off[-1]))
+    s_idx = off[1:] - 1
+    c = np.zeros(off[-1])
+    c[s_idx] = -1.0
+    lo = np.zeros(off[-1])
+    lo[s_idx] = -np.inf
+    res = linprog(c, A_eq=a, b_eq=np.tile(np.r_[np.zeros(6), 1.0], len(sets)),
+                  bounds=np.stack([lo, np.full(off[-1], np.inf)], axis=1), method="highs")
+    return res.x[s_idx] if res.status == 0 else None
+
+
+def force_closure(wrench_sets: list[np.ndarray]) -> np.ndarray:
+    """(K,) bool: whether the origin is strictly inside the hull of each wrench set (M_k, 6).
+
+    Linear programs over batches of :data:`LP_BATCH` sets (:func:`_closure_lp`); a set that does
+    not affinely span the wrench space has no closure; a batch HiGHS cannot solve is solved one
+    set at a time.
+    """
+    out = np.zeros(len(wrench_sets), dtype=bool)
+    todo = [i for i, w in enumerate(wrench_sets) if _spans(np.asarray(w, dtype=float))]
+    for j in range(0, len(todo), LP_BATCH):
+        idx = todo[j: j + LP_BATCH]
+        margin = _closure_lp([np.asarray(wrench_sets[i], dtype=float) for i in idx])
+        if margin is None:
+            margin = np.array([m[0] if (m := _closure_lp([np.asarray(wrench_sets[i], dtype=float)]))
+                               is not None else -1.0 for i in idx])
+        out[idx] = margin > _LP_TOL
+    return out
+
+
+def epsilon_l1(wrenches: np.ndarray, joggle: bool = False) -> float:
+    """Ferrari-Canny L1 epsilon of a set of wrenches (M, 6); -1 if the origin is outside their hull.
+
+    joggle: Qhull's ``QJ`` (joggled input, about twice as fast; facets the same to ~1e-7)
+    instead of its exact merging.
+    """
     from scipy.spatial import ConvexHull, QhullError
 
     w = np.asarray(wrenches, dtype=float)
     if w.shape[0] < 7:
         return NO_FORCE_CLOSURE
     try:
-        hull = ConvexHull(w)
+        hull = ConvexHull(w, qhull_options="QJ" if joggle else None)
     except (QhullError, ValueError):  # flat (rank-deficient) wrench set: no force closure
         return NO_FORCE_CLOSURE
     # equations: [normal, offset] with normal . x + offset <= 0 inside; distance of 0 is -offset
@@ -120,7 +190,8 @@ def batch_epsilon(points: np.ndarray, normals: np.ndarray, in_contact: np.ndarra
     points, normals: (B, C, 3) contact points on the object [m] and unit normals into the
     object; in_contact: (B, C) bool, which contacts touch. Returns (B,) epsilon, -1 where a
     grasp has fewer than 3 touching contacts or no force closure. The wrenches of all grasps
-    are built in one vectorised pass; the hulls are computed one grasp at a time (Qhull).
+    are built in one vectorised pass, force closure is decided by batched linear programs
+    (:func:`force_closure`), and only the grasps in closure get their hull (Qhull, one at a time).
     """
     points = np.asarray(points, dtype=float)
     normals = np.asarray(normals, dtype=float)
@@ -131,7 +202,9 @@ def batch_epsilon(points: np.ndarray, normals: np.ndarray, in_contact: np.ndarra
         return out
     w = contact_wrenches(points.reshape(-1, 3), normals.reshape(-1, 3), center, torque_scale,
                          mu, edges).reshape(b, c, edges, 6)
-    counts = in_contact.sum(axis=1)
-    for i in np.flatnonzero(counts >= 3):
-        out[i] = epsilon_l1(w[i][in_contact[i]].reshape(-1, 6))
+    rows = np.flatnonzero(in_contact.sum(axis=1) >= 3)
+    sets = [w[i][in_contact[i]].reshape(-1, 6) for i in rows]
+    closed = force_closure(sets)
+    for i, ws in zip(rows[closed], (s for s, c in zip(sets, closed, strict=True) if c), strict=True):
+        out[i] = epsilon_l1(ws, joggle=True)
     return out
