@@ -144,6 +144,45 @@ class ShardError(MggError):
     """A shard that is missing, truncated, of an unknown schema or missing a field."""
 
 
+class CorruptShard(ShardError):
+    """A shard whose bytes fail their checksum or cannot be read back (``path``, ``problem``)."""
+
+    def __init__(self, path: object, problem: str) -> None:
+        self.path, self.problem = path, problem
+        super().__init__(f"{path}: corrupt shard ({problem}); run the command that wrote it again "
+                         "on its folder: the corrupt file is moved aside and the shard redone")
+
+
+class BadName(MggError):
+    """A name that would become part of a path but is not a plain name (``what``: "object id",
+    "gripper", "stage"; ``where``: the file or option it came from)."""
+
+    def __init__(self, what: str, name: object, problem: str, where: str = "") -> None:
+        self.what, self.name, self.problem = what, name, problem
+        at = f"{where}: " if where else ""
+        super().__init__(f"{at}{what} {name!r} is not a plain name ({problem}); allowed: a file "
+                         "name without '/', '\\' or control characters, not starting with '.', "
+                         "at most 200 bytes")
+
+
+class OutsideFolder(MggError):
+    """A path to be written that does not lie under its output or cache folder."""
+
+    def __init__(self, path: object, folder: object) -> None:
+        self.path, self.folder = path, folder
+        super().__init__(f"refusing to write {path}: it is not under {folder}")
+
+
+class MeshChanged(MeshError):
+    """The mesh found for a shard's object is not the one the shard was made with."""
+
+    def __init__(self, object_id: str, path: object, found: str, recorded: str, where: object) -> None:
+        self.object_id, self.found, self.recorded = object_id, found, recorded
+        super().__init__(f"object {object_id!r}: mesh {path} has content hash {found[:12]}, but "
+                         f"{where} was made with {recorded[:12]}; restore that mesh, or pass "
+                         "--allow-mesh-change (run.allow_mesh_change = true) to use this one")
+
+
 class UnknownStage(UnknownName, ShardError):
     """A stage name that the shard schema does not have (``known``: its stages)."""
 

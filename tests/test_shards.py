@@ -11,7 +11,7 @@ import pytest
 
 from mgg.errors import ShardError
 from mgg.io import schema
-from mgg.io.shards import is_complete, read_shard, shard_path, write_shard
+from mgg.io.shards import is_complete, read_shard, shard_path, sign_shard, write_shard
 
 
 @pytest.mark.parametrize("stage", schema.STAGES)
@@ -66,6 +66,7 @@ def test_missing_field_refused_on_write_and_read(tmp_path, shard_factory):
     p = write_shard(tmp_path / "y.h5", shard_factory(stage="label"))
     with h5py.File(p, "a") as f:
         del f["grasps/fall_time"]
+    sign_shard(p)  # a shard edited by hand, then signed: intact but incomplete
     with pytest.raises(ShardError, match=r"y\.h5.*fall_time"):
         read_shard(p)
     assert not is_complete(p)
@@ -75,6 +76,7 @@ def test_unknown_version_refused(tmp_path, shard_factory):
     p = write_shard(tmp_path / "v.h5", shard_factory())
     with h5py.File(p, "a") as f:
         f.attrs["schema_version"] = 99
+    sign_shard(p)
     with pytest.raises(ShardError, match=r"v\.h5.*schema version 99"):
         read_shard(p)
 

@@ -1,8 +1,18 @@
-"""Atomic shard writing and checked reading (layout: :mod:`mgg.io.schema`)."""
+"""Atomic shard writing and checked reading (layout: :mod:`mgg.io.schema`).
+
+Every shard carries two checksums: HDF5's Fletcher-32 filter on each numeric array dataset
+(plain h5py verifies it on every read), and a SHA-256 of the whole HDF5 file in the file's
+512-byte user block, which HDF5 leaves to the application (``h5py.File(...).userblock_size``).
+The reader verifies the digest before it trusts anything in the file, so a flipped byte in an
+attribute, a string or a header is caught as surely as one in an array: every read either
+returns what was written or raises :class:`~mgg.errors.CorruptShard` naming the file. Shards
+written before checksums (no user block) are read without that check.
+"""
 
 from __future__ import annotations
 
 import datetime as _dt
+import hashlib
 import json
 import os
 from dataclasses import dataclass, field
@@ -13,8 +23,15 @@ import numpy as np
 
 from mgg import __version__
 from mgg.config import Config
-from mgg.errors import ShardError, UnknownStage
+from mgg.errors import CorruptShard, MggError, ShardError, UnknownStage
 from mgg.io import schema
+from mgg.names import check_under, plain_name
+
+#: the user block holding the file's digest: ``DIGEST_MAGIC``, the hex SHA-256 of every byte
+#: after the block, a newline, zero padding
+USERBLOCK = 512
+DIGEST_MAGIC = b"mgg-shard-sha256 "
+_HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 
 
 @dataclass
@@ -48,8 +65,13 @@ class ShardData:
 
 
 def shard_path(out_dir: str | os.PathLike, stage: str, gripper: str, object_id: str) -> Path:
-    """Where the shard of (stage, gripper, object) lives under a run folder."""
-    return Path(out_dir) / stage / gripper / f"{object_id}.h5"
+    """Where the shard of (stage, gripper, object) lives under a run folder; :class:`BadName`
+    for a name that is not plain, :class:`OutsideFolder` for a path that leaves ``out_dir``."""
+    if stage not in schema.STAGES:
+        raise UnknownStage(stage, schema.STAGES)
+    path = (Path(out_dir) / stage / plain_name(gripper, "gripper")
+            / f"{plain_name(object_id, 'object id')}.h5")
+    return check_under(path, out_dir)
 
 
 def _field_units(name: str, data: ShardData) -> str:
@@ -68,6 +90,8 @@ def validate(data: ShardData) -> None:
     """Raise ShardError if ``data`` does not satisfy its stage's schema."""
     if data.stage not in schema.STAGES:
         raise UnknownStage(data.stage, schema.STAGES)
+    plain_name(data.gripper, "gripper")
+    plain_name(data.object_id, "object id")
     if "pose" not in data.grasps:
         raise ShardError("grasps/pose is missing")
     n = data.num_grasps
@@ -103,8 +127,51 @@ def _write_value(group, name: str, value: Any, units: str) -> None:
     elif isinstance(value, (list, tuple)) and not value:
         ds = group.create_dataset(name, data=np.array([], dtype=object), dtype=h5py.string_dtype())
     else:
-        ds = group.create_dataset(name, data=np.asarray(value))
+        a = np.asarray(value)
+        ds = group.create_dataset(name, data=a, fletcher32=a.ndim > 0)
     ds.attrs["units"] = units
+
+
+def sign_shard(path: str | os.PathLike) -> None:
+    """Write the SHA-256 of everything after the user block into the user block (done by
+    :func:`write_shard`; call it after editing a shard by hand with h5py, which keeps the block
+    but not the digest)."""
+    with open(path, "rb+") as fh:
+        fh.seek(USERBLOCK)
+        digest = _file_digest(fh)
+        head = DIGEST_MAGIC + digest.encode() + b"\n"
+        fh.seek(0)
+        fh.write(head + b"\0" * (USERBLOCK - len(head)))
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+def _file_digest(fh) -> str:
+    h = hashlib.sha256()
+    for block in iter(lambda: fh.read(1 << 20), b""):
+        h.update(block)
+    return h.hexdigest()
+
+
+def verify_checksum(path: str | os.PathLike) -> bool:
+    """Check a shard's SHA-256 against its bytes: True if it matches, False for a shard written
+    before checksums (no user block); :class:`CorruptShard` naming the file if it does not
+    match or the file is neither."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(USERBLOCK)
+            if head.startswith(_HDF5_SIGNATURE):
+                return False
+            if not head.startswith(DIGEST_MAGIC) or len(head) < USERBLOCK:
+                raise CorruptShard(path, "not a readable HDF5 file: no HDF5 signature and no mgg "
+                                         "checksum block at its start")
+            stored = head[len(DIGEST_MAGIC):len(DIGEST_MAGIC) + 64].decode("ascii", "replace")
+            if _file_digest(fh) != stored:
+                raise CorruptShard(path, "SHA-256 checksum mismatch")
+    except OSError as e:
+        raise ShardError(f"{path}: cannot read ({e.strerror or e})") from None
+    return True
 
 
 def write_shard(path: str | os.PathLike, data: ShardData, compression: str = "gzip") -> Path:
@@ -122,7 +189,7 @@ def write_shard(path: str | os.PathLike, data: ShardData, compression: str = "gz
     comp = None if compression == "none" else compression
     created = data.created or _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
     try:
-        with h5py.File(tmp, "w") as f:
+        with h5py.File(tmp, "w", userblock_size=USERBLOCK) as f:
             f.attrs["schema_version"] = schema.SCHEMA_VERSION
             f.attrs["mgg_version"] = data.mgg_version
             f.attrs["stage"] = data.stage
@@ -146,7 +213,8 @@ def write_shard(path: str | os.PathLike, data: ShardData, compression: str = "gz
                     elif a.dtype.kind in "iu":
                         a = a.astype(np.int64)
                     big = a.size >= 1024 and comp is not None
-                    ds = g.create_dataset(name, data=a, compression=comp if big else None)
+                    ds = g.create_dataset(name, data=a, compression=comp if big else None,
+                                          fletcher32=True)
                 ds.attrs["units"] = units
             _write_value(g, "joint_names", list(data.joint_names), "")
             _write_value(g, "joint_units", list(data.joint_units), "")
@@ -157,8 +225,7 @@ def write_shard(path: str | os.PathLike, data: ShardData, compression: str = "gz
             for k, v in data.gripper_info.items():
                 _write_value(gg, k, v, schema.GRIPPER_UNITS.get(k, ""))
             f.flush()
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
+        sign_shard(tmp)
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
@@ -218,22 +285,37 @@ def stored_schema_version(path: str | os.PathLike) -> int | None:
 
 
 def open_checked(path: str | os.PathLike):
-    """Open a shard read-only with h5py and check its version; errors name the file."""
+    """Open a shard read-only with h5py after verifying its checksum, and check its version,
+    stage and names; errors (:class:`ShardError`, :class:`CorruptShard`) name the file."""
+    return _open_verified(path)[0]
+
+
+def _open_verified(path: str | os.PathLike):
+    """(open h5py file, whether a checksum was verified)."""
     import h5py
 
     path = Path(path)
     if not path.is_file():
         raise ShardError(f"{path}: no such shard")
+    checked = verify_checksum(path)
     try:
         f = h5py.File(path, "r")
     except OSError as e:
-        raise ShardError(f"{path}: not a readable HDF5 file (truncated or corrupt?): {e}") from None
+        raise CorruptShard(path, f"not a readable HDF5 file: {e}") from None
     try:
         version = int(f.attrs["schema_version"])
         stage = str(f.attrs["stage"])
-    except (KeyError, ValueError, TypeError):
+        names = str(f.attrs["gripper"]), str(f.attrs["object_id"])
+    except (KeyError, ValueError, TypeError, OSError):
         f.close()
-        raise ShardError(f"{path}: not an mgg shard (no schema_version/stage attribute)") from None
+        raise ShardError(f"{path}: not an mgg shard (no schema_version, stage, gripper or "
+                         "object_id attribute)") from None
+    try:
+        plain_name(names[0], "gripper", where=f"{path} (attribute gripper)")
+        plain_name(names[1], "object id", where=f"{path} (attribute object_id)")
+    except MggError as e:
+        f.close()
+        raise ShardError(str(e)) from None
     if version not in schema.SUPPORTED_VERSIONS:
         f.close()
         raise ShardError(f"{path}: schema version {version} is not supported by mgg {__version__} "
@@ -241,7 +323,7 @@ def open_checked(path: str | os.PathLike):
     if stage not in schema.STAGES:
         f.close()
         raise UnknownStage(stage, schema.STAGES, where=str(path))
-    return f
+    return f, checked
 
 
 def read_shard(path: str | os.PathLike, fields: list[str] | None = None) -> ShardData:
@@ -275,8 +357,8 @@ def read_shard(path: str | os.PathLike, fields: list[str] | None = None) -> Shar
             grip = {k: _read_value(v) for k, v in f["gripper"].items()} if "gripper" in f else {}
             joint_names = _read_value(g["joint_names"])
             joint_units = _read_value(g["joint_units"])
-        except (OSError, KeyError) as e:
-            raise ShardError(f"{path}: cannot read data (truncated or corrupt?): {e}") from None
+        except (OSError, KeyError, ValueError, RuntimeError) as e:
+            raise CorruptShard(path, f"cannot read its data: {e}") from None
         known_root = {"schema_version", "mgg_version", "stage", "gripper", "object_id", "created",
                       "seed", "config", "num_grasps"}
         return ShardData(
@@ -291,14 +373,53 @@ def read_shard(path: str | os.PathLike, fields: list[str] | None = None) -> Shar
 
 
 def is_complete(path: str | os.PathLike) -> bool:
-    """True if ``path`` is a readable shard of a supported version (for resuming runs)."""
+    """True if ``path`` is a complete shard (see :func:`shard_problem`): resuming runs skip it."""
+    return shard_problem(path) is None
+
+
+def shard_problem(path: str | os.PathLike) -> str | None:
+    """None if ``path`` is a complete shard: it opens, its checksum verifies, its version and
+    names are valid, it has its stage's required fields and each has ``num_grasps`` rows (a
+    shard without checksums is read whole instead). Otherwise the one-line reason, naming the
+    file; "missing" when there is no file."""
+    path = Path(path)
+    if not path.exists():
+        return "missing"
     try:
-        f = open_checked(path)
-    except ShardError:
-        return False
+        f, checked = _open_verified(path)
+    except ShardError as e:
+        return _short(e)
     try:
-        stage = str(f.attrs["stage"])
-        return "grasps" in f and all(r.name in f["grasps"]
-                                     for r in schema.required(stage, int(f.attrs["schema_version"])))
+        return _fields_problem(path, f, checked)
+    except ShardError as e:
+        return _short(e)
+    except (OSError, KeyError, ValueError, TypeError, RuntimeError) as e:
+        return f"{path}: corrupt shard (cannot read its data: {e})"
     finally:
         f.close()
+
+
+def _short(e: ShardError) -> str:
+    """The error without its advice (the caller acts on it)."""
+    return f"{e.path}: corrupt shard ({e.problem})" if isinstance(e, CorruptShard) else str(e)
+
+
+def _fields_problem(path: Path, f, checked: bool) -> str | None:
+    stage = str(f.attrs["stage"])
+    if "grasps" not in f:
+        return f"{path}: group grasps/ is missing"
+    g = f["grasps"]
+    missing = [r.name for r in schema.required(stage, int(f.attrs["schema_version"]))
+               if r.name not in g]
+    if missing:
+        return f"{path}: incomplete {stage} shard (no grasps/{', grasps/'.join(missing)})"
+    n = int(f.attrs["num_grasps"]) if "num_grasps" in f.attrs else int(g["pose"].shape[0])
+    for name in g:
+        if name in ("joint_names", "joint_units"):
+            continue
+        ds = g[name]
+        if ds.shape[:1] != (n,):
+            return f"{path}: incomplete shard (grasps/{name} has {ds.shape[:1]} rows, not {n})"
+        if not checked:  # no digest: reading every byte is the only check there is
+            ds[()]
+    return None

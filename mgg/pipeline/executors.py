@@ -497,8 +497,8 @@ def map_tasks(executor: Executor, tasks: Iterable[Task],
     """Run ``tasks`` and yield their results in completion order.
 
     Tasks whose output shard is already complete are yielded first as ``skipped`` without running.
-    An output file that exists but is not a complete shard (e.g. damaged by a copy) is removed so
-    the stage writes it again.
+    An output file that exists but is not a complete shard (e.g. damaged by a copy) is moved
+    aside (``<name>.corrupt``) so the stage writes it again.
     """
     todo = []
     for t in tasks:
@@ -515,14 +515,18 @@ def map_tasks(executor: Executor, tasks: Iterable[Task],
 
 
 def remove_incomplete(path: Path) -> bool:
-    """Delete ``path`` if it exists but is not a complete shard; True if it removed it."""
+    """Move ``path`` aside (``<name>.corrupt``, never deleted) if it exists but is not a
+    complete shard, so its task writes it again; True if it moved it."""
+    from mgg.io.shards import shard_problem
+    from mgg.pipeline.folder import move_aside
+
     p = Path(path)
-    if p.exists():
-        _refuse_other_version(p)
-        log.warning("%s is not a complete shard; removing it so it is written again", p)
-        p.unlink()
-        return True
-    return False
+    problem = shard_problem(p)
+    if problem is None or problem == "missing":
+        return False
+    _refuse_other_version(p)
+    move_aside(p, problem)
+    return True
 
 
 def _refuse_other_version(path: Path) -> None:

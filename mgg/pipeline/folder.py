@@ -37,6 +37,24 @@ def atomic_write_text(path: Path, text: str) -> None:
         raise
 
 
+#: what a damaged shard is renamed to, beside it: ``<object>.h5.corrupt`` (then ``.corrupt.1``,
+#: ...); no lister reads it (they read ``*.h5``), and it is never deleted
+CORRUPT_SUFFIX = ".corrupt"
+
+
+def move_aside(path: Path, problem: str) -> Path:
+    """Rename a damaged or incomplete shard beside itself so its task is redone; logs one
+    warning naming both files and the ``problem``; returns the new path."""
+    path = Path(path)
+    for i in range(10_000):
+        dest = path.with_name(path.name + CORRUPT_SUFFIX + (f".{i}" if i else ""))
+        if not dest.exists():
+            break
+    os.rename(path, dest)
+    log.warning("%s; moved it aside to %s and doing it again", problem, dest.name)
+    return dest
+
+
 def folder_error(out: Path, e: BaseException) -> OutputError:
     """The one-line error for a failed write into ``out``: :class:`DiskFull` or :class:`OutputError`."""
     if is_disk_full(e):

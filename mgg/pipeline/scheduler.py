@@ -3,7 +3,8 @@
 An object's generate tasks start once it is prepared, a pair's label task once its generate
 shard is written, an object's transfer tasks once every gripper's label shard of it is written
 (or at once, when the plan does not label). A task whose output is already complete is counted
-and not run; a failed task blocks what depends on it. Progress is one bar over every task of
+and not run; one whose output is damaged (its checksum fails, rows are missing) has it moved
+aside to ``<name>.corrupt`` with one warning naming it, and runs; a failed task blocks what depends on it. Progress is one bar over every task of
 every stage, with the time left; the counts go to the manifest.
 """
 
@@ -92,7 +93,8 @@ class Scheduler:
             if output_complete(task):
                 self._finished(TaskResult(task, value=task.output, skipped=True))
                 return
-            remove_incomplete(task.output)
+            if remove_incomplete(task.output):  # damaged: moved aside, written again
+                self.m.data.setdefault("moved_aside", []).append(str(task.output))
         self.ex.submit(dataclasses.replace(task, priority=PRIORITY[task.stage]))
 
     def _block(self, stage: str, key: str, why: str) -> None:
