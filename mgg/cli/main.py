@@ -38,6 +38,7 @@ def cli(verbose: int, quiet: bool) -> None:
 # Commands, one module each.
 from mgg.cli.generate import generate_cmd  # noqa: E402
 from mgg.cli.grippers import grippers  # noqa: E402
+from mgg.cli.interop import export_cmd, export_scene_cmd, import_group  # noqa: E402
 from mgg.cli.label import label_cmd  # noqa: E402
 from mgg.cli.objects import objects  # noqa: E402
 from mgg.cli.run import run_cmd  # noqa: E402
@@ -46,7 +47,7 @@ from mgg.cli.stats import stats_cmd  # noqa: E402
 from mgg.cli.transfer import transfer_cmd, transfer_matrix_cmd  # noqa: E402
 
 for _command in (grippers, objects, generate_cmd, label_cmd, transfer_cmd, transfer_matrix_cmd,
-                 stats_cmd, show_cmd, run_cmd):
+                 stats_cmd, show_cmd, run_cmd, import_group, export_cmd, export_scene_cmd):
     cli.add_command(_command)
 
 

@@ -125,6 +125,25 @@ class CheckSpec:
 
 
 @dataclass(frozen=True, kw_only=True)
+class ReleaseSpec:
+    """How the released MultiGripperGrasp dataset names this gripper (``mgg import mgg-json``).
+
+    id: the release's gripper id (e.g. "franka_panda"). palm_pos (3,) [m], palm_quat (4,)
+    (w, x, y, z): the release's palm frame in the release's base frame (its palm point and
+    palm alignment); the import puts mgg's palm frame there. joints: the release's unnamed
+    joint vector, column by column, as this model's joint names (empty: not known, the user
+    gives it); joint_scale, joint_offset: mgg value = scale * release value + offset.
+    """
+
+    id: str
+    palm_pos: tuple[float, float, float]
+    palm_quat: tuple[float, float, float, float]
+    joints: tuple[str, ...] = ()
+    joint_scale: tuple[float, ...] = ()
+    joint_offset: tuple[float, ...] = ()
+
+
+@dataclass(frozen=True, kw_only=True)
 class GripperSpec:
     """One gripper's spec file, validated. ``path`` is the spec file it came from."""
 
@@ -138,6 +157,7 @@ class GripperSpec:
     virtual_contacts: tuple[VirtualContact, ...]
     eigengrasps: Eigengrasps | None = None
     check: CheckSpec = field(default_factory=CheckSpec)
+    release: ReleaseSpec | None = None
     path: Path | None = None
 
     @property
@@ -235,7 +255,25 @@ class _Reader:
 
 
 _TOP = ("name", "model", "fingers", "description", "palm", "contact", "joints",
-        "virtual_contacts", "eigengrasps", "check")
+        "virtual_contacts", "eigengrasps", "check", "release")
+_RELEASE = ("id", "palm_pos", "palm_quat", "joints", "joint_scale", "joint_offset")
+
+
+def parse_release(data: Any, r: _Reader, prefix: str = "release") -> ReleaseSpec:
+    """A :class:`ReleaseSpec` from a ``[release]`` table (a spec's, or an import table file's)."""
+    t = r.table(data, prefix)
+    r.keys(t, prefix + ".", _RELEASE, ("id", "palm_pos", "palm_quat"))
+    joints = t.get("joints", [])
+    if not isinstance(joints, list):
+        raise r.fail(prefix + ".joints", f"= {joints!r} must be a list of joint names")
+    names = tuple(r.string(x, f"{prefix}.joints[{i}]") for i, x in enumerate(joints))
+    n = len(names)
+    scale = r.vector(t.get("joint_scale", [1.0] * n), prefix + ".joint_scale", n)
+    offset = r.vector(t.get("joint_offset", [0.0] * n), prefix + ".joint_offset", n)
+    return ReleaseSpec(id=r.string(t["id"], prefix + ".id"),
+                       palm_pos=r.vector(t["palm_pos"], prefix + ".palm_pos", 3),
+                       palm_quat=r.unit(t["palm_quat"], prefix + ".palm_quat", 4),
+                       joints=names, joint_scale=scale, joint_offset=offset)
 
 
 # Long on purpose: one pass over the spec file's sections in file order, each value checked
@@ -342,10 +380,11 @@ def parse_spec(data: dict, path: Path | str = "<spec>") -> GripperSpec:
         if gf is not None and gf <= 0:
             raise r.fail("check.grip_force", f"= {gf!r} must be a positive force [N]")
         check = CheckSpec(box_size=bs, box_pos=bp, grip_force=gf)
+    release = parse_release(data["release"], r) if "release" in data else None
 
     return GripperSpec(name=name, model=model, fingers=fingers, description=description, palm=palm,
                        contact=contact, joints=tuple(joints), virtual_contacts=tuple(vcs),
-                       eigengrasps=eig, check=check,
+                       eigengrasps=eig, check=check, release=release,
                        path=Path(path).resolve() if str(path) != "<spec>" else None)
 
 
@@ -411,4 +450,13 @@ def spec_to_toml(spec: GripperSpec) -> str:
             out.append(f"box_pos = {_toml_value(list(c.box_pos))}")
         if c.grip_force is not None:
             out.append(f"grip_force = {_toml_value(c.grip_force)}")
+    rel = spec.release
+    if rel is not None:
+        out += ["", "[release]", f"id = {_toml_value(rel.id)}",
+                f"palm_pos = {_toml_value(list(rel.palm_pos))}",
+                f"palm_quat = {_toml_value(list(rel.palm_quat))}"]
+        if rel.joints:
+            out += [f"joints = {_toml_value(list(rel.joints))}",
+                    f"joint_scale = {_toml_value(list(rel.joint_scale))}",
+                    f"joint_offset = {_toml_value(list(rel.joint_offset))}"]
     return "\n".join(out) + "\n"
