@@ -34,6 +34,10 @@ ALL_STAGES = "all"
 META = ("gripper", "object_id", "stage", "row")
 #: the object's fields an item carries with ``object_info=True`` (mesh path, scale, mass [kg])
 OBJECT_INFO = ("object_mesh", "object_scale", "object_mass")
+#: fields with an axis per joint or per virtual contact: their width is the gripper's, so with
+#: ``pad=True`` they always come with a ``<field>_mask``
+PER_GRIPPER = tuple(sorted({f.name for fs in schema.REQUIRED.values() for f in (*fs, *schema.CANDIDATE)
+                            if "J" in f.shape or "C" in f.shape}))
 
 
 @dataclass(frozen=True)
@@ -54,9 +58,10 @@ class ShardEntry:
 
 def _stack(name: str, parts: list[np.ndarray], pad: bool, owners: list[str]) -> dict[str, np.ndarray]:
     """Concatenate per-shard (or per-item) arrays of one field; trailing shapes that differ are
-    zero-padded with a ``<name>_mask`` when ``pad``, refused otherwise."""
+    zero-padded with a ``<name>_mask`` when ``pad`` (and so is every :data:`PER_GRIPPER`
+    field), refused otherwise."""
     shapes = {p.shape[1:] for p in parts}
-    if len(shapes) <= 1:
+    if len(shapes) <= 1 and not (pad and name in PER_GRIPPER and parts):
         return {name: np.concatenate(parts) if parts else np.empty(0)}
     if not pad or len({len(s) for s in shapes}) != 1 or parts[0].dtype.kind == "O":
         widths = ", ".join(sorted({f"{o} {p.shape[1:]}" for o, p in zip(owners, parts, strict=True)}))
