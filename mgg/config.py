@@ -24,6 +24,11 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+#: most candidates per pair (the paper: 8,000 per pair) and longest simulated test [s]
+MAX_CANDIDATES = 1_000_000
+MAX_TEST_TIME = 600.0
+
+
 def _check_range(section: str, name: str, value: float, lo: float | None = None,
                  hi: float | None = None, lo_open: bool = False) -> None:
     bad = (not math.isfinite(value)
@@ -42,10 +47,12 @@ class RunConfig:
     object_ids: tuple[str, ...] = ()  # a subset of the set's ids; empty = all
     object_format: Literal["auto", "folder", "gso", "ycb"] = "auto"
     seed: int = 0
+    allow_mesh_change: bool = False  # label/transfer/show a shard whose object's mesh changed
 
     def validate(self) -> None:
         if not self.grippers:
             raise ConfigError("run.grippers = [] is empty; allowed: a list of gripper names or ['all']")
+        _check_range("run", "seed", self.seed, 0, 2**63 - 1)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -61,6 +68,9 @@ class ObjectsConfig:
     coacd_face_budget: int = 5000  # meshes above this are simplified before decomposition
     coacd_seed: int = 0
     coacd_mcts_iterations: int = 60  # CoACD's search effort (its default 150 costs 1.7x, same parts)
+    # mesh volume / hull volume at or above which the hull is the one part (no CoACD)
+    convex_ratio: float = 0.995
+    coacd_time_budget: float = 0.0  # [CPU s] per object; over it: warning, convex hull; 0 = none
     sdf_resolution: int = 64  # voxels along the longest side
     sdf_max_spacing: float = 0.0025  # [m] voxels no larger than this (long objects, thin walls)
     cache_dir: str = ""  # empty: $MGG_CACHE or ~/.cache/mgg
@@ -75,6 +85,8 @@ class ObjectsConfig:
         _check_range(s, "coacd_max_parts", self.coacd_max_parts, 1, 512)
         _check_range(s, "coacd_face_budget", self.coacd_face_budget, 100, None)
         _check_range(s, "coacd_mcts_iterations", self.coacd_mcts_iterations, 10, 2000)
+        _check_range(s, "convex_ratio", self.convex_ratio, 0.5, 1)
+        _check_range(s, "coacd_time_budget", self.coacd_time_budget, 0, None)
         _check_range(s, "sdf_resolution", self.sdf_resolution, 16, 512)
         _check_range(s, "sdf_max_spacing", self.sdf_max_spacing, 0.0002, 0.05)
 
@@ -108,9 +120,10 @@ class PlannerConfig:
 
     def validate(self) -> None:
         s = "planner"
-        _check_range(s, "num_candidates", self.num_candidates, 1, None)
-        _check_range(s, "chains", self.chains, 1, None)
-        _check_range(s, "steps", self.steps, 1, None)
+        # upper bounds: a typo of a few digits is refused, not run for days or out of memory
+        _check_range(s, "num_candidates", self.num_candidates, 1, MAX_CANDIDATES)
+        _check_range(s, "chains", self.chains, 1, 65536)
+        _check_range(s, "steps", self.steps, 1, 1_000_000)
         _check_range(s, "t0", self.t0, 0, None, lo_open=True)
         _check_range(s, "k0", self.k0, 0, None)
         _check_range(s, "d", self.d, 0, None, lo_open=True)
@@ -123,7 +136,7 @@ class PlannerConfig:
         _check_range(s, "contact_threshold", self.contact_threshold, 0, 0.05, lo_open=True)
         _check_range(s, "quality_friction", self.quality_friction, 0, 10, lo_open=True)
         _check_range(s, "friction_edges", self.friction_edges, 3, 64)
-        _check_range(s, "max_rounds", self.max_rounds, 0, None)
+        _check_range(s, "max_rounds", self.max_rounds, 0, 1_000_000)
         _check_range(s, "states_per_chain", self.states_per_chain, 1, 100)
 
 
@@ -171,8 +184,8 @@ class SimulationConfig:
         _check_range(s, "gravity", self.gravity, 0, None)
         _check_range(s, "impratio", self.impratio, 1, None)
         _check_range(s, "noslip_iterations", self.noslip_iterations, 0, 100)
-        _check_range(s, "test_time", self.test_time, 0, None, lo_open=True)
-        _check_range(s, "contact_timeout", self.contact_timeout, 0, None, lo_open=True)
+        _check_range(s, "test_time", self.test_time, 0, MAX_TEST_TIME, lo_open=True)
+        _check_range(s, "contact_timeout", self.contact_timeout, 0, MAX_TEST_TIME, lo_open=True)
         _check_range(s, "fall_distance", self.fall_distance, 0, None, lo_open=True)
         _check_range(s, "slip_distance", self.slip_distance, 0, None, lo_open=True)
         _check_range(s, "slip_angle", self.slip_angle, 0, 180, lo_open=True)
@@ -220,7 +233,7 @@ class TransferConfig:
     targets: tuple[str, ...] = ()  # empty: every gripper of the run
 
     def validate(self) -> None:
-        _check_range("transfer", "per_pair", self.per_pair, 1, None)
+        _check_range("transfer", "per_pair", self.per_pair, 1, MAX_CANDIDATES)
         _check_range("transfer", "min_fall_time", self.min_fall_time, 0, None)
 
 
@@ -332,9 +345,11 @@ def _as_bool(where: str, value: Any) -> bool:
 
 def _as_int(where: str, value: Any) -> int:
     if isinstance(value, float) and value.is_integer():
-        return int(value)
+        value = int(value)
     if isinstance(value, bool) or not isinstance(value, int):
         raise WrongType(where, value, "an integer")
+    if abs(value) > 2**63 - 1:
+        raise OutOfRange(where, value, -(2**63) + 1, 2**63 - 1)
     return value
 
 
@@ -401,7 +416,12 @@ def load_config(name_or_path: str | Path | None = None) -> Config:
         return Config().validate()
     path = resolve_config_path(name_or_path)
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{path}: not a TOML text file (byte {e.start} is not UTF-8); give a "
+                          "TOML config file") from None
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot be read ({e.strerror or e}); give a TOML config file") from None
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: not valid TOML ({e})") from None
     try:

@@ -23,22 +23,26 @@ log = logging.getLogger(__name__)
               help="Config name or TOML file (default: the one stored in the generate shards).")
 @click.option("--progress/--no-progress", default=None,
               help="Show the progress bar (default: when stderr is a terminal).")
+@click.option("--allow-mesh-change", is_flag=True, default=None,
+              help="Label even where an object's mesh differs from the one generated on "
+                   "(run.allow_mesh_change).")
 def label_cmd(generate_dir: Path, out: Path, jobs: int | None, config: str | None,
-              progress: bool | None) -> None:
+              progress: bool | None, allow_mesh_change: bool | None) -> None:
     """Label every candidate grasp under GENERATE_DIR by its fall-off time.
 
     GENERATE_DIR is a run folder holding generate/ (or that folder, or one shard). Resumable:
     complete label shards are kept.
     """
     from mgg.config import override
-    from mgg.io.shards import open_checked
-    from mgg.pipeline.label import find_generate_shards
+    from mgg.io.shards import open_checked, read_shard
+    from mgg.pipeline.label import check_recorded_mesh, find_generate_shards
     from mgg.pipeline.plan import plan_label
 
     shards = find_generate_shards(generate_dir)
     if not shards:
         raise MggError(f"{generate_dir}: no generate shards; run `mgg generate` first")
-    cfg = override(command_config(config, shards[0]), executor__jobs=jobs, output__dir=str(out))
+    cfg = override(command_config(config, shards[0]), executor__jobs=jobs, output__dir=str(out),
+                   run__allow_mesh_change=allow_mesh_change or None)
     pairs = {}
     for p in shards:
         f = open_checked(p)
@@ -48,6 +52,7 @@ def label_cmd(generate_dir: Path, out: Path, jobs: int | None, config: str | Non
             f.close()
         if stage == "generate":
             pairs[(g, o)] = p
+            check_recorded_mesh(read_shard(p, fields=[]).object, cfg, p)
     if not pairs:
         raise MggError(f"{generate_dir}: no generate shards (only {stage} ones); run `mgg generate` first")
     result = execute(cfg, plan_label(pairs), out, command_argv("label"), progress=progress)

@@ -12,14 +12,51 @@ from mgg.errors import MggError
 
 
 class MggGroup(click.Group):
-    """A click group that turns library errors into one line on stderr and a non-zero exit."""
+    """A click group that turns library errors, click's usage errors and failed reads or
+    writes into one line on stderr (``mgg: error: ...``) and a non-zero exit."""
 
     def invoke(self, ctx: click.Context):
         try:
             return super().invoke(ctx)
         except MggError as e:
-            click.echo(f"mgg: error: {e}", err=True)
-            sys.exit(2)
+            _fail(str(e), 2)
+        except OSError as e:  # a read-only or full file system, a permission, a missing file
+            _fail(_os_error_line(e), 1)
+
+    def main(self, *args, **kwargs):
+        kwargs["standalone_mode"] = False
+        try:
+            rv = super().main(*args, **kwargs)
+        except click.UsageError as e:
+            if type(e).__name__ == "NoArgsIsHelpError" and e.ctx is not None:  # `mgg` alone
+                click.echo(e.ctx.get_help())
+                sys.exit(0)
+            where = f" (see `{e.ctx.command_path} --help`)" if e.ctx is not None else ""
+            _fail(e.format_message().replace("\n", " ") + where, e.exit_code)
+        except click.ClickException as e:
+            _fail(e.format_message().replace("\n", " "), e.exit_code)
+        except click.Abort:
+            _fail("aborted", 130)
+        sys.exit(rv if isinstance(rv, int) else 0)
+
+
+def _fail(message: str, code: int):
+    click.echo(f"mgg: error: {message}", err=True)
+    sys.exit(code)
+
+
+def _os_error_line(e: OSError) -> str:
+    """One line for an OSError: the file, what went wrong, what to do."""
+    import errno
+
+    where = f"{e.filename}: " if e.filename else ""
+    what = e.strerror or str(e)
+    fix = {errno.EROFS: "the file system is read-only; choose another --out",
+           errno.ENOSPC: "the disk is full; free space and run the same command again",
+           errno.EDQUOT: "over the disk quota; free space and run the same command again",
+           errno.EACCES: "permission denied; choose another folder or fix its permissions",
+           errno.ENOENT: "no such file or folder"}.get(e.errno or 0, "")
+    return f"{where}{what}" + (f" ({fix})" if fix and fix != what.lower() else "")
 
 
 @click.group(cls=MggGroup, context_settings={"help_option_names": ["-h", "--help"]})

@@ -17,15 +17,19 @@ from mgg.errors import MggError
 @click.option("--out", "out", required=True, type=click.Path(dir_okay=False, path_type=Path),
               help="PNG file to write.")
 @click.option("--size", type=int, default=480, help="Height and width of each picture [px].")
-def show_cmd(shard: Path, rank: int | None, index: int | None, out: Path, size: int) -> None:
+@click.option("--allow-mesh-change", is_flag=True, default=False,
+              help="Show the grasp even if the object's mesh differs from the shard's.")
+def show_cmd(shard: Path, rank: int | None, index: int | None, out: Path, size: int,
+             allow_mesh_change: bool) -> None:
     """Render one grasp of SHARD (gripper and object) before closing and at the end of the test."""
     os.environ.setdefault("MUJOCO_GL", "egl")
     import numpy as np
 
     from mgg.cli.running import command_config
+    from mgg.config import override
     from mgg.grippers.registry import get_gripper
     from mgg.io.shards import read_shard
-    from mgg.objects.prepare import recorded_object
+    from mgg.pipeline.label import shard_object
     from mgg.report.png import write_png
     from mgg.report.render import render_grasp
     from mgg.sim.scene import build_scene
@@ -45,9 +49,9 @@ def show_cmd(shard: Path, rank: int | None, index: int | None, out: Path, size: 
         i = 0 if index is None else index
         if not 0 <= i < n:
             raise MggError(f"--index {i} is out of range; allowed: 0..{n - 1}")
-    cfg = command_config(None, shard)
+    cfg = override(command_config(None, shard), run__allow_mesh_change=allow_mesh_change)
     gripper = get_gripper(s.gripper)
-    obj = recorded_object(s.object, cfg.objects, cfg.run.objects, cfg.run.object_format)
+    obj = shard_object(s.object, cfg, shard)
     scene = build_scene(gripper, obj, cfg.simulation)
     mode = "transfer" if s.stage == "transfer" else "label"
     img, res = render_grasp(scene, s.grasps["pose"][i], s.grasps["joints"][i], mode, (size, size))

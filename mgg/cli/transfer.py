@@ -62,9 +62,13 @@ def _print_matrix(out: Path, min_fall_time: float, write: bool = True,
 @click.option("--matrix/--no-matrix", default=True, help="Print and write the transfer matrix at the end.")
 @click.option("--progress/--no-progress", default=None,
               help="Show the progress bar (default: when stderr is a terminal).")
+@click.option("--allow-mesh-change", is_flag=True, default=None,
+              help="Transfer even where an object's mesh differs from the one labelled "
+                   "(run.allow_mesh_change).")
 def transfer_cmd(label_dir: Path, out: Path, targets: str | None, object_ids: str | None,
                  per_pair: int | None, min_fall_time: float | None, jobs: int | None,
-                 config: str | None, matrix: bool, progress: bool | None) -> None:
+                 config: str | None, matrix: bool, progress: bool | None,
+                 allow_mesh_change: bool | None) -> None:
     """Transfer the successful grasps in LABEL_DIR to other grippers and label them.
 
     LABEL_DIR is a run folder holding label/ (or the label/ folder itself). Resumable: complete
@@ -79,7 +83,7 @@ def transfer_cmd(label_dir: Path, out: Path, targets: str | None, object_ids: st
         raise MggError(f"{label_dir}: no label shards (<gripper>/<object>.h5); run `mgg label` first")
     cfg = override(_run_config(config, label_dir), transfer__per_pair=per_pair,
                    transfer__min_fall_time=min_fall_time, executor__jobs=jobs,
-                   output__dir=str(out))
+                   output__dir=str(out), run__allow_mesh_change=allow_mesh_change or None)
     sources = sorted({g for g, _ in shards})
     objects = sorted({o for _, o in shards})
     for o in split_names(object_ids):

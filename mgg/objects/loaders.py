@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import logging
 import re
+import unicodedata
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +26,7 @@ import numpy as np
 
 from mgg import paths
 from mgg.errors import MeshError, ObjectSetError, UnknownObject
+from mgg.names import plain_name
 
 if TYPE_CHECKING:
     import trimesh
@@ -60,7 +62,9 @@ class ObjectSource:
 
 
 def _slug(text: str) -> str:
-    s = re.sub(r"[^0-9A-Za-z_.-]+", "_", text).strip("_.")
+    """An id from a file or folder name: its letters and digits kept (any script, NFC), every
+    run of other characters one '_'."""
+    s = re.sub(r"[^\w.-]+", "_", unicodedata.normalize("NFC", text)).strip("_.")
     return s or "object"
 
 
@@ -91,9 +95,13 @@ def list_objects(set_spec: str | Path = "builtin", fmt: str = "auto",
         fmt = detect_format(root)
     lister = {"builtin": _list_indexed, "folder": _list_folder, "gso": _list_gso, "ycb": _list_ycb}[fmt]
     sources = lister(root.resolve(), scale)
-    ids = [s.id for s in sources]
-    if len(set(ids)) != len(ids):  # pragma: no cover - listers make ids unique
-        raise ObjectSetError(root, "object ids are not unique")
+    seen: dict[str, ObjectSource] = {}
+    for s in sources:
+        plain_name(s.id, "object id", where=str(root))
+        if s.id in seen:
+            raise ObjectSetError(root, f"object id {s.id!r} is given to both {seen[s.id].path} and "
+                                 f"{s.path}", "rename one of them")
+        seen[s.id] = s
     return sorted(sources, key=lambda s: s.id)
 
 
@@ -110,13 +118,33 @@ def detect_format(root: Path) -> str:
 
 
 def _list_indexed(root: Path, scale: float) -> list[ObjectSource]:
+    index = root / "index.json"
     try:
-        doc = json.loads((root / "index.json").read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise ObjectSetError(root, f"cannot read the set index {root / 'index.json'} ({e})") from None
-    set_name = doc.get("name", root.name)
-    return [ObjectSource(o["id"], o.get("name", o["id"]), root / o["file"], o.get("category", ""),
-                         set_name, scale) for o in doc["objects"]]
+        doc = json.loads(index.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ObjectSetError(root, f"cannot read the set index {index} ({e})") from None
+    objects = doc.get("objects") if isinstance(doc, dict) else None
+    if not isinstance(objects, list):
+        raise ObjectSetError(root, f"{index} has no \"objects\" list",
+                             '{"objects": [{"id": "mug", "file": "mug.obj"}, ...]}')
+    set_name = str(doc.get("name", root.name))
+    return [_indexed_source(root, index, i, o, set_name, scale) for i, o in enumerate(objects)]
+
+
+def _indexed_source(root: Path, index: Path, i: int, entry: object, set_name: str,
+                    scale: float) -> ObjectSource:
+    """One entry of an ``index.json``: its id a plain name, its file inside the set folder."""
+    where = f"{index} objects[{i}]"
+    if not isinstance(entry, dict) or not isinstance(entry.get("file"), str):
+        raise ObjectSetError(root, f"{where} is not an object entry",
+                             '{"id": "mug", "file": "mug.obj"}')
+    oid = plain_name(entry.get("id"), "object id", where=where)
+    path = root / entry["file"]
+    if Path(entry["file"]).is_absolute() or ".." in Path(entry["file"]).parts:
+        raise ObjectSetError(root, f"{where}: file {entry['file']!r} is not inside the set folder",
+                             "a path relative to the folder of index.json")
+    return ObjectSource(oid, str(entry.get("name", oid)), path, str(entry.get("category", "")),
+                        set_name, scale)
 
 
 def _list_folder(root: Path, scale: float) -> list[ObjectSource]:

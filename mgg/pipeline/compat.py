@@ -21,7 +21,7 @@ CONFIG_FILE = "config.toml"
 #: sections whose values change no shard
 FREE_SECTIONS = ("executor", "output")
 #: single keys whose values change no shard
-FREE_KEYS = (("objects", "cache_dir"),)
+FREE_KEYS = (("objects", "cache_dir"), ("run", "allow_mesh_change"))
 
 
 def config_differences(old: Config, new: Config) -> list[str]:

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from mgg.config import Config
-from mgg.errors import ShardError
+from mgg.errors import MeshChanged, ShardError
 from mgg.io import schema
 from mgg.io.shards import ShardData, is_complete, read_shard, shard_path, write_shard
 from mgg.objects.prepare import recorded_object
@@ -102,7 +102,7 @@ def label_pair(generate_shard_path: str | os.PathLike, cfg: Config, out_dir: str
         log.warning("label %s/%s: gripper model changed since generate (hash %s, now %s)",
                     gen.gripper, gen.object_id, gen.gripper_info.get("model_hash"),
                     gripper.model_hash)
-    obj = recorded_object(gen.object, cfg.objects, cfg.run.objects, cfg.run.object_format)
+    obj = shard_object(gen.object, cfg, generate_shard_path)
 
     n = gen.num_grasps
     t0 = time.perf_counter()
@@ -132,6 +132,33 @@ def label_pair(generate_shard_path: str | os.PathLike, cfg: Config, out_dir: str
                      grasps=grasps, object=record, gripper_info=dict(gen.gripper_info),
                      seed=gen.seed, config=cfg.to_toml(), units=units, attrs=attrs)
     return write_shard(out, data, compression=cfg.output.compression)
+
+
+def check_recorded_mesh(record: dict[str, Any], cfg: Config, where: object) -> None:
+    """Before preparing it: :class:`MeshChanged` if the mesh file a shard's ``object/`` group
+    names is there but its content hash is not the recorded one (unless
+    ``run.allow_mesh_change``). A file that is gone is looked up in the set later."""
+    from mgg.objects.cache import file_hash
+
+    want = str(record.get("content_hash") or "")
+    path = Path(str(record.get("source_file", "")))
+    if not want or cfg.run.allow_mesh_change or not path.is_file():
+        return
+    found = file_hash(path)
+    if found != want:
+        raise MeshChanged(str(record.get("id", "")), path, found, want, where)
+
+
+def shard_object(record: dict[str, Any], cfg: Config, where: object):
+    """The prepared object a shard's ``object/`` group describes (label, transfer and show
+    simulate this one): :class:`MeshChanged` if its mesh is not the one the shard (``where``)
+    was made with, unless ``cfg.run.allow_mesh_change``."""
+    check_recorded_mesh(record, cfg, where)
+    obj = recorded_object(record, cfg.objects, cfg.run.objects, cfg.run.object_format)
+    want = str(record.get("content_hash") or "")
+    if want and obj.source_hash != want and not cfg.run.allow_mesh_change:
+        raise MeshChanged(obj.id, obj.source_path, obj.source_hash, want, where)
+    return obj
 
 
 def find_generate_shards(root: str | os.PathLike) -> list[Path]:

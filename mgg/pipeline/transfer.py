@@ -82,11 +82,9 @@ def transfer_pair(target_gripper: str, object_id: str, label_dir: str | os.PathL
     palm = np.concatenate([s.palm_poses for s in sources], axis=0).reshape(-1, 7)
     n = len(palm)
     _, base = transfer_palm_poses(palm, target)
-    from mgg.objects.prepare import recorded_object
-    from mgg.pipeline.label import simulation_attrs
+    from mgg.pipeline.label import shard_object, simulation_attrs
 
-    obj = recorded_object(_object_record(sources), cfg.objects, cfg.run.objects,
-                          cfg.run.object_format)
+    obj = shard_object(_object_record(sources), cfg, sources[0].path)
     record = obj.record()  # the object as simulated here (this config's density and friction)
     results = (label_transferred(target, obj, palm, cfg, jobs, progress) if n
                else _empty_results(target, 0))
