@@ -14,6 +14,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+#: halvings of the interval between the last free and the first penetrating value of a joint
+BISECTIONS = 4
 #: penetration(geom_T (B, G, 4, 4), geom_mask (G,) bool) -> (B, G) depth [m, >= 0]
 Penetration = Callable[[np.ndarray], np.ndarray]
 
@@ -33,13 +35,16 @@ def joint_dependence(kin) -> np.ndarray:
 
 
 def autograsp(kin, penetration: Penetration, base_T: np.ndarray, q_driven: np.ndarray,
-              q_close: np.ndarray, margin: float, steps: int = 16, bisections: int = 4,
-              dependence: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+              q_close: np.ndarray, margin: float, steps: int = 16,
+              dependence: np.ndarray | None = None,
+              sweep: Penetration | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Close B grasps.
 
     base_T: (B, 4, 4) gripper base poses in the object frame; q_driven: (B, D) starting driven
     joint values; q_close: (D,) closing targets. Returns the closed driven values (B, D) and
     (B, D) bool, True where the joint stopped at contact (False: it reached its target).
+    sweep: a cheaper penetration test for the closing increments (default ``penetration``);
+    the bisection near contact always uses ``penetration``.
     """
     dep = joint_dependence(kin) if dependence is None else dependence  # (G, D)
     dep_f = dep.astype(float)
@@ -51,12 +56,15 @@ def autograsp(kin, penetration: Penetration, base_T: np.ndarray, q_driven: np.nd
     hi = target.copy()  # first penetrating value of a joint that hit
     moving = np.abs(target - start) > 1e-12
 
-    def blocked(qd: np.ndarray, rows: np.ndarray, active: np.ndarray) -> np.ndarray:
+    sweep = penetration if sweep is None else sweep
+
+    def blocked(qd: np.ndarray, rows: np.ndarray, active: np.ndarray,
+                test: Penetration = penetration) -> np.ndarray:
         """(R, D): joints that move a geom penetrating at qd; only geoms moved by ``active``
         (R, D) joints are tested (the others have not moved)."""
         fk = kin.forward(kin.full_from_driven(qd), base_T[rows])
         mask = dep[:, active.any(axis=0)].any(axis=1)
-        bad = penetration(kin.geom_T(fk), mask) > margin  # (R, G)
+        bad = test(kin.geom_T(fk), mask) > margin  # (R, G)
         return (bad.astype(float) @ dep_f) > 0
 
     for s in range(1, steps + 1):
@@ -65,13 +73,13 @@ def autograsp(kin, penetration: Penetration, base_T: np.ndarray, q_driven: np.nd
             break
         mv = moving[rows]
         trial = np.where(mv, start[rows] + (target[rows] - start[rows]) * (s / steps), cur[rows])
-        stop = blocked(trial, rows, mv) & mv
+        stop = blocked(trial, rows, mv, sweep) & mv
         new = np.where(stop, cur[rows], trial)
         # a joint that advanced next to one that stopped: check the mixed posture again
         mixed = stop.any(axis=1) & (mv & ~stop).any(axis=1)
         if mixed.any():
             mr = np.flatnonzero(mixed)
-            again = blocked(new[mr], rows[mr], mv[mr]) & (mv[mr] & ~stop[mr])
+            again = blocked(new[mr], rows[mr], mv[mr], sweep) & (mv[mr] & ~stop[mr])
             new[mr] = np.where(again, cur[rows[mr]], new[mr])
             stop[mr] |= again
         hi_r = hi[rows]
@@ -83,8 +91,19 @@ def autograsp(kin, penetration: Penetration, base_T: np.ndarray, q_driven: np.nd
         cur[rows] = new
         mv &= ~stop
         moving[rows] = mv
+    if sweep is not penetration:
+        # one exact test where the sweep stopped: a joint the cheaper test let through is
+        # bisected again from its planned value
+        rows = np.flatnonzero(np.any(np.abs(cur - start) > 1e-12, axis=1))
+        if len(rows):
+            act = np.abs(cur[rows] - start[rows]) > 1e-12
+            bad = blocked(cur[rows], rows, act) & act
+            if bad.any():
+                c, h, hh, s0 = cur[rows], hi[rows], hit[rows], start[rows]
+                h[bad], c[bad], hh[bad] = c[bad], s0[bad], True
+                cur[rows], hi[rows], hit[rows] = c, h, hh
     # bisection between the last free value (cur) and the first penetrating one (hi)
-    for _ in range(bisections):
+    for _ in range(BISECTIONS):
         rows = np.flatnonzero(hit.any(axis=1))
         if len(rows) == 0:
             break

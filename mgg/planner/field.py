@@ -74,21 +74,23 @@ def near_chunk_points(samples: GripperSamples, geom_T: np.ndarray, rows: np.ndar
 
 
 def sdf_penetration(samples: GripperSamples, geom_T: np.ndarray, distance: Distance,
-                    slack: float = 0.0, bound: tuple[np.ndarray, float] | None = None) -> np.ndarray:
+                    slack: float = 0.0, bound: tuple[np.ndarray, float] | None = None,
+                    geom_mask: np.ndarray | None = None) -> np.ndarray:
     """Deepest penetration (B, G) [m, >= 0] of each collision geom into the object's distance field.
 
     geom_T: (B, G, 4, 4) world poses of the geoms in the object frame; distance(points (N, 3))
     -> signed distance (N,) [m], positive outside; bound: the object's bounding sphere
     (centre (3,), radius). Geoms outside the bound are skipped; the others' samples are grouped
     in chunks, and a chunk whose centre is farther from the surface than its radius (+ slack)
-    is not sampled.
+    is not sampled. geom_mask: (G,) bool, test only these geoms (the others get 0).
     """
     b, g = geom_T.shape[:2]
     pen = np.zeros((b, g))
     if bound is not None:
-        rows, ks = near_geoms(samples, geom_T, bound[0], bound[1] + slack)
+        rows, ks = near_geoms(samples, geom_T, bound[0], bound[1] + slack, geom_mask)
     else:
-        rows, ks = np.nonzero(np.ones((b, g), dtype=bool))
+        m = np.ones(g, dtype=bool) if geom_mask is None else np.asarray(geom_mask, dtype=bool)
+        rows, ks = np.nonzero(np.broadcast_to(m, (b, g)))
     if len(rows) == 0:
         return pen
     pts, pr, pk = near_chunk_points(samples, geom_T, rows, ks, distance, slack)

@@ -135,6 +135,12 @@ class GraspPlanner:
         """(B, G) penetration [m] into the convex parts, both ways."""
         return self.parts.penetration(self.samples, geom_T, geom_mask=geom_mask)
 
+    def sweep_penetration(self, geom_T: np.ndarray, geom_mask: np.ndarray | None = None) -> np.ndarray:
+        """(B, G) penetration [m] of the gripper's surface samples into the object's distance
+        field, for the closing increments (the exact test decides near contact)."""
+        return sdf_penetration(self.samples, geom_T, self.sdf_distance,
+                               bound=(self.parts.center, self.parts.radius), geom_mask=geom_mask)
+
     # -------------------------------------------------------------------- starting states
 
     def initial_states(self, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -171,7 +177,7 @@ class GraspPlanner:
         qd0 = self.space.driven(x)
         qd, hit = autograsp(self.kin, self.exact_penetration, base, qd0, self.q_close,
                             AUTOGRASP_MARGIN * cfg.collision_margin, steps=cfg.autograsp_steps,
-                            dependence=self.dependence)
+                            dependence=self.dependence, sweep=self.sweep_penetration)
         fk = self.forward(base, qd)
         pen = self.exact_penetration(self.kin.geom_T(fk)).max(axis=1, initial=0.0)
         if self._fingers is not None:
@@ -294,7 +300,7 @@ class GraspPlanner:
         b2[:, :3, 3] += axis[todo] * (0.5 * gap[todo])[:, None]
         q2, h2 = autograsp(self.kin, self.exact_penetration, b2, qd0[todo], self.q_close,
                            AUTOGRASP_MARGIN * self.cfg.collision_margin, steps=self.cfg.autograsp_steps,
-                           dependence=self.dependence)
+                           dependence=self.dependence, sweep=self.sweep_penetration)
         p2 = self.exact_penetration(self.kin.geom_T(self.forward(b2, q2))).max(axis=1, initial=0.0)
         good = (p2 <= self.cfg.collision_margin) & h2.any(axis=1)
         sel = todo[good]
