@@ -31,7 +31,11 @@ MAX_TEST_TIME = 600.0
 
 def _check_range(section: str, name: str, value: float, lo: float | None = None,
                  hi: float | None = None, lo_open: bool = False) -> None:
-    bad = (not math.isfinite(value)
+    try:
+        finite = math.isfinite(value)
+    except OverflowError:  # an integer beyond any float
+        finite = False
+    bad = (not finite
            or (lo is not None and (value <= lo if lo_open else value < lo))
            or (hi is not None and value > hi))
     if bad:
@@ -348,8 +352,6 @@ def _as_int(where: str, value: Any) -> int:
         value = int(value)
     if isinstance(value, bool) or not isinstance(value, int):
         raise WrongType(where, value, "an integer")
-    if abs(value) > 2**63 - 1:
-        raise OutOfRange(where, value, -(2**63) + 1, 2**63 - 1)
     return value
 
 

@@ -41,10 +41,8 @@ def label_cmd(generate_dir: Path, out: Path, jobs: int | None, config: str | Non
     shards = find_generate_shards(generate_dir)
     if not shards:
         raise MggError(f"{generate_dir}: no generate shards; run `mgg generate` first")
-    cfg = override(command_config(config, shards[0]), executor__jobs=jobs, output__dir=str(out),
-                   run__allow_mesh_change=allow_mesh_change or None)
     pairs = {}
-    for p in shards:
+    for p in shards:  # every shard checked (checksum, names) before its config is trusted
         f = open_checked(p)
         try:
             stage, g, o = str(f.attrs["stage"]), str(f.attrs["gripper"]), str(f.attrs["object_id"])
@@ -52,8 +50,11 @@ def label_cmd(generate_dir: Path, out: Path, jobs: int | None, config: str | Non
             f.close()
         if stage == "generate":
             pairs[(g, o)] = p
-            check_recorded_mesh(read_shard(p, fields=[]).object, cfg, p)
     if not pairs:
         raise MggError(f"{generate_dir}: no generate shards (only {stage} ones); run `mgg generate` first")
+    cfg = override(command_config(config, shards[0]), executor__jobs=jobs, output__dir=str(out),
+                   run__allow_mesh_change=allow_mesh_change or None)
+    for p in pairs.values():
+        check_recorded_mesh(read_shard(p, fields=[]).object, cfg, p)
     result = execute(cfg, plan_label(pairs), out, command_argv("label"), progress=progress)
     exit_if_failed(result)

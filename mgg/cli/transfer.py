@@ -92,6 +92,7 @@ def transfer_cmd(label_dir: Path, out: Path, targets: str | None, object_ids: st
     # which pairs to run is this call's choice, not part of the configuration its shards record
     names = split_names(targets) or cfg.transfer.targets or tuple(sources)
     plan = plan_transfer(names, split_names(object_ids) or objects, label_dir)
+    _refuse_nothing_to_transfer(shards, plan.object_ids, cfg, label_dir)
     click.echo(f"transfer: {len(sources)} source grippers x {len(plan.object_ids)} objects -> "
                f"{len(plan.targets)} targets, up to {cfg.transfer.per_pair} grasps per pair, "
                f"into {out}", err=True)
@@ -100,6 +101,18 @@ def transfer_cmd(label_dir: Path, out: Path, targets: str | None, object_ids: st
     if matrix and st["done"]:
         _print_matrix(out, cfg.transfer.min_fall_time)
     exit_if_failed(result)
+
+
+def _refuse_nothing_to_transfer(shards: dict, object_ids, cfg, label_dir: Path) -> None:
+    """MggError, before anything is written, when no selected label grasp is a success."""
+    from mgg.transfer.sampling import sample_label_shard
+
+    wanted = set(object_ids)
+    if any(sample_label_shard(p, cfg).num_successful for (_, o), p in shards.items() if o in wanted):
+        return
+    raise MggError(f"{label_dir}: no labelled grasp of {', '.join(sorted(wanted))} held for "
+                   f"transfer.min_fall_time = {cfg.transfer.min_fall_time:g} s, so there is nothing "
+                   "to transfer; label more candidates (mgg generate --num) or lower --min-fall-time")
 
 
 @click.command("transfer-matrix")

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from mgg.config import Config
-from mgg.errors import MeshChanged, ShardError
+from mgg.errors import MeshChanged, MggError, ShardError
 from mgg.io import schema
 from mgg.io.shards import ShardData, is_complete, read_shard, shard_path, write_shard
 from mgg.objects.prepare import recorded_object
@@ -137,13 +137,19 @@ def label_pair(generate_shard_path: str | os.PathLike, cfg: Config, out_dir: str
 def check_recorded_mesh(record: dict[str, Any], cfg: Config, where: object) -> None:
     """Before preparing it: :class:`MeshChanged` if the mesh file a shard's ``object/`` group
     names is there but its content hash is not the recorded one (unless
-    ``run.allow_mesh_change``). A file that is gone is looked up in the set later."""
+    ``run.allow_mesh_change``). The mesh is found as :func:`recorded_object` finds it."""
     from mgg.objects.cache import file_hash
+    from mgg.objects.loaders import find_object
 
     want = str(record.get("content_hash") or "")
-    path = Path(str(record.get("source_file", "")))
-    if not want or cfg.run.allow_mesh_change or not path.is_file():
+    if not want or cfg.run.allow_mesh_change:
         return
+    path = Path(str(record.get("source_file", "")))
+    if not (path.is_absolute() and path.is_file()):  # found in the run's set, as the stage will
+        try:
+            path = find_object(str(record.get("id", "")), cfg.run.objects, cfg.run.object_format).path
+        except MggError:
+            return  # the stage says why it cannot find it
     found = file_hash(path)
     if found != want:
         raise MeshChanged(str(record.get("id", "")), path, found, want, where)

@@ -122,6 +122,7 @@ def run_plan(cfg: Config, plan: RunPlan, out_dir: str | os.PathLike | None = Non
     """
     out = Path(out_dir if out_dir is not None else cfg.output.dir).expanduser()
     cfg = override(cfg, output__dir=str(out))
+    check_same_config(out, cfg)  # refused before the lock file is touched; again under the lock
     ensure_writable(out)
     with RunLock(out):
         check_same_config(out, cfg)

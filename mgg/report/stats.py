@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mgg.errors import ShardError
+from mgg.errors import CorruptShard, ShardError
 from mgg.grippers.registry import gripper_order
 from mgg.report.png import draw_text, text_size, write_png
 
@@ -120,6 +120,8 @@ def compute_stats(label_dir: str | os.PathLike) -> list[GripperStats]:
     for p in label_shards(label_dir):
         try:
             s = read_shard(p, fields=["fall_time", "status", "robustness"])
+        except CorruptShard:
+            raise  # a table without it would look complete
         except ShardError as e:
             log.warning("skipping %s: %s", p, e)
             continue
