@@ -52,6 +52,11 @@ AUTOGRASP_MARGIN = 0.4
 #: touching points per collision geom that the epsilon metric uses (spread over its patch;
 #: three resist a torque about the patch normal; Qhull's time grows fast with more)
 CONTACTS_PER_GEOM = 3
+#: surface pairs of two-finger grippers: the distance field is marched in steps of PAIR_STEP
+#: [m]; a pair is used where the object is PAIR_CLEARANCE [m] thinner than the opening
+PAIR_STEP, PAIR_CLEARANCE = 0.002, 0.004
+#: approach directions tried per surface pair (the one with the palm farthest outside is used)
+PAIR_APPROACHES = 6
 #: how many times an illegal starting pose is pushed back along the surface normal
 _BACKOFF_TRIES = 6
 
@@ -93,6 +98,7 @@ class GraspPlanner:
         self.q_close = np.asarray(gripper.close_q(), dtype=float)[di]
         self.reach, self.finger_length = self._reach()
         self._fingers = self._finger_groups()
+        self._jaw = self._jaw_geometry()
         # MuJoCo's collision detection on the convex parts has the last word
         self.mujoco_check = MujocoCheck(gripper, obj) if obj.parts else None
         self.space = make_space(self.kin, self.center, 0.5 * (hi - lo), self.reach,
@@ -144,18 +150,90 @@ class GraspPlanner:
     # -------------------------------------------------------------------- starting states
 
     def initial_states(self, n: int, rng: np.random.Generator) -> np.ndarray:
-        """n states facing random surface points, fingers open, pushed back until legal."""
+        """n states facing random surface points, fingers open, pushed back until legal.
+
+        A two-finger gripper starts from surface pairs where it can (:meth:`_pair_poses`): the
+        jaws straddle the object across a random surface point and the point the inward normal
+        leaves the object by, if that is within the opening; random starts rarely do.
+        """
         pts, nrm = sample_surface(self.vertices, self.faces, n, rng)
         standoff = self.finger_length * rng.uniform(0.25, 1.0, n)
         spin = rng.uniform(-np.pi, np.pi, n)
+        poses = facing_poses(pts, nrm, standoff, spin)
+        back = poses[:, :3, 2].copy()  # unit vectors the pose is pushed back against
+        if self._jaw is not None:
+            paired, T = self._pair_poses(pts, nrm, rng)
+            poses[paired], back[paired] = T, T[:, :3, 2]
         qd = np.broadcast_to(self.q_open[self._driven_idx], (n, len(self._driven_idx)))
+        shift = np.zeros(n)
         for _ in range(_BACKOFF_TRIES):
-            x = self.space.encode(facing_poses(pts, nrm, standoff, spin), qd)
+            P = poses.copy()
+            P[:, :3, 3] -= shift[:, None] * back
+            x = self.space.encode(P, qd)
             _, legal = self.evaluate(x)
             if legal.all():
                 break
-            standoff = np.where(legal, standoff, standoff + 0.25 * self.finger_length)
+            shift = np.where(legal, shift, shift + 0.25 * self.finger_length)
         return x
+
+    def _jaw_geometry(self) -> tuple[np.ndarray, float, np.ndarray] | None:
+        """Two-finger grippers: the closing axis (3,) (unit, from the first finger's pads to the
+        second's), the opening between the pads [m] and the point between them (3,), in the
+        palm frame at the open posture; None for other grippers."""
+        if self._fingers is None:
+            return None
+        pts, _ = self.kin.contacts(self.kin.forward(self.q_open[None]))
+        p = transform_points(invert(self.gripper.T_palm_in_base), pts[0])
+        a, b = p[self._fingers[0]].mean(axis=0), p[self._fingers[1]].mean(axis=0)
+        axis = b - a
+        axis[2] = 0.0  # parallel jaws close across the approach axis
+        width = float(np.linalg.norm(axis))
+        if width < 1e-3:
+            return None
+        return axis / width, width, 0.5 * (a + b)
+
+    def _pair_poses(self, pts: np.ndarray, nrm: np.ndarray,
+                    rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """Palm poses with the jaws across surface pairs: for surface points (n, 3) with outward
+        normals (n, 3), the object's thickness along -normal (the distance field, marched in
+        steps of ``PAIR_STEP`` up to the opening); where it fits between the pads with
+        ``PAIR_CLEARANCE`` to spare, a pose that puts the pads' midpoint at the pair's midpoint,
+        the closing axis along the normal and the approach axis a random direction across it.
+        Returns the indices of the points with a pair and their palm poses (k, 4, 4)."""
+        axis, width, mid = self._jaw
+        n = nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
+        ts = np.arange(PAIR_STEP, width - PAIR_CLEARANCE, PAIR_STEP)
+        if len(ts) == 0:
+            return np.zeros(0, dtype=np.int64), np.zeros((0, 4, 4))
+        probe = pts[:, None, :] - ts[None, :, None] * n[:, None, :]  # (n, T, 3)
+        outside = self.sdf_distance(probe.reshape(-1, 3)).reshape(len(pts), len(ts)) > 0
+        # the first exit after having been inside (the first probe is just inside the surface)
+        exits = outside & ~outside[:, :1]
+        ok = exits.any(axis=1)
+        idx = np.flatnonzero(ok)
+        if len(idx) == 0:
+            return idx, np.zeros((0, 4, 4))
+        thick = ts[np.argmax(exits[idx], axis=1)]
+        centre = pts[idx] - 0.5 * thick[:, None] * n[idx]
+        # object frame: closing axis A = -n (from the first pad, outside the point, inward),
+        # approach Z a random unit vector across it, B = Z x A
+        A = -n[idx]
+        # of PAIR_APPROACHES random approach directions the one whose palm is farthest outside
+        r = rng.normal(size=(PAIR_APPROACHES, len(idx), 3))
+        Z = r - np.einsum("kij,ij->ki", r, A)[..., None] * A
+        Z /= np.maximum(np.linalg.norm(Z, axis=2, keepdims=True), 1e-12)
+        palm_d = self.sdf_distance((centre - mid[2] * Z).reshape(-1, 3)).reshape(PAIR_APPROACHES, -1)
+        Z = Z[np.argmax(palm_d, axis=0), np.arange(len(idx))]
+        B = np.cross(Z, A)
+        za = np.array([0.0, 0.0, 1.0])
+        pb = np.cross(za, axis)
+        world = np.stack([A, B, Z], axis=2)  # columns
+        palm = np.stack([axis, pb, za], axis=1)  # rows: palm-frame images of A, B, Z
+        R = world @ palm
+        T = np.tile(np.eye(4), (len(idx), 1, 1))
+        T[:, :3, :3] = R
+        T[:, :3, 3] = centre - np.einsum("bij,j->bi", R, mid)
+        return idx, T
 
     # -------------------------------------------------------------------- one round
 
