@@ -30,7 +30,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
 #: [s] how long :func:`replay` keeps simulating after the test's verdict, so that a grasp that
 #: fell is seen falling
-AFTER_VERDICT = 0.3
+AFTER_VERDICT = 0.2
 
 
 # ---------------------------------------------------------------------------- configs, data
@@ -200,8 +200,9 @@ class Replay:
     ``start``: the scene's ``qpos`` at the start (the grasp's joints, or the open pose in
     transfer), object held; ``end``: ``qpos`` at the end of the test (a few steps past the
     verdict); ``after``: ``qpos`` every ``dt`` for ``after_time`` seconds more (the fingers
-    keep their closing targets, gravity acts), so a fall is seen; ``contacts_end``: (K, 3)
-    gripper-object contact points [m, world] in the ``end`` state.
+    keep their closing targets, gravity acts), so a fall is seen; ``contacts_end``,
+    ``contacts_start``, ``contacts_after``: (K, 3) gripper-object contact points [m, world]
+    in the ``end`` state, at the start and at the last ``after`` state.
     """
 
     scene: Scene
@@ -214,22 +215,28 @@ class Replay:
     after: np.ndarray
     dt: float
     contacts_end: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    contacts_start: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    contacts_after: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
     @property
     def after_time(self) -> float:
         return float(len(self.after) * self.dt)
 
 
-def shard_scene(shard: str | os.PathLike, cfg: Any = None) -> tuple[ShardData, Scene]:
+def shard_scene(shard: str | os.PathLike, cfg: Any = None,
+                allow_mesh_change: bool = False) -> tuple[ShardData, Scene]:
     """A shard and the labelling scene of its pair (its gripper, its recorded object, its
-    configuration's simulation settings unless ``cfg`` is given)."""
+    configuration's simulation settings unless ``cfg`` is given). An object whose mesh
+    changed since the shard was made is refused unless ``allow_mesh_change``."""
     from mgg.grippers.registry import get_gripper
-    from mgg.objects.prepare import recorded_object
+    from mgg.pipeline.label import shard_object
     from mgg.sim.scene import build_scene
 
     s = load_shard(shard)
     c = load_config(cfg) if cfg is not None else _stored_or_default(shard)
-    obj = recorded_object(s.object, c.objects, c.run.objects, c.run.object_format)
+    if allow_mesh_change:
+        c = load_config(c, run__allow_mesh_change=True)
+    obj = shard_object(s.object, c, shard)
     return s, build_scene(get_gripper(s.gripper), obj, c.simulation)
 
 
@@ -262,38 +269,52 @@ def grasp_row(s: ShardData, rank: int | None = None, index: int | None = None) -
 
 
 def replay(shard: str | os.PathLike, index: int | None = None, *, rank: int | None = None,
-           after_time: float = AFTER_VERDICT, scene: Scene | None = None) -> Replay:
+           after_time: float = AFTER_VERDICT, scene: Scene | None = None,
+           allow_mesh_change: bool = False) -> Replay:
     """Re-simulate one grasp of a shard (row ``index``, or the grasp of ``rank``) with the
     labeller's fall-off test in the shard's own configuration, and ``after_time`` seconds
     past the verdict. A label shard's grasp starts from its joints, a transfer shard's from
     the open pose (the transfer controller)."""
+    if scene is None:
+        s, scene = shard_scene(shard, allow_mesh_change=allow_mesh_change)
+    else:
+        s = load_shard(shard)
+    i = grasp_row(s, rank, index)
+    mode = "transfer" if s.stage == "transfer" else "label"
+    r = replay_grasp(scene, s.grasps["pose"][i], s.grasps["joints"][i], mode, after_time)
+    r.index = i
+    r.stored = {k: (v[i] if np.ndim(v) else v) for k, v in s.grasps.items()}
+    return r
+
+
+def replay_grasp(scene: Scene, palm_pose_in_object: np.ndarray, joints: np.ndarray | None,
+                 mode: str = "label", after_time: float = AFTER_VERDICT) -> Replay:
+    """Re-simulate one grasp given by its palm pose in the object frame and joints in a
+    scene (:func:`shard_scene`, or :func:`mgg.sim.scene.build_scene`)."""
     import mujoco
 
     from mgg.sim.controller import initial_joints, set_start_state
     from mgg.sim.falloff import simulate_grasp
 
-    if scene is None:
-        s, scene = shard_scene(shard)
-    else:
-        s = load_shard(shard)
-    i = grasp_row(s, rank, index)
-    mode = "transfer" if s.stage == "transfer" else "label"
-    pose = np.asarray(s.grasps["pose"][i], dtype=float)
-    joints = np.asarray(s.grasps["joints"][i], dtype=float)
+    pose = np.asarray(palm_pose_in_object, dtype=float)
+    q = None if joints is None else np.asarray(joints, dtype=float)
     m = scene.model
     data = mujoco.MjData(m)
-    q0 = initial_joints(scene, joints, mode)
+    q0 = initial_joints(scene, q, mode)
     set_start_state(scene, data, q0, scene.object_start_pose(pose))
     mujoco.mj_forward(m, data)
     start = data.qpos.copy()
-    result = simulate_grasp(scene, data, pose, joints, mode)
+    contacts_start = contact_points(scene, data)
+    result = simulate_grasp(scene, data, pose, q, mode)
     mujoco.mj_forward(m, data)
     end = data.qpos.copy()
     contacts = contact_points(scene, data)
-    after = continue_after_verdict(scene, data, q0, mode, after_time)
-    stored = {k: (v[i] if np.ndim(v) else v) for k, v in s.grasps.items()}
-    return Replay(scene, mode, i, result, stored, start, end, after, float(m.opt.timestep),
-                  contacts)
+    # a grasp that starts too deep in the object is not simulated: nothing to show after it
+    wait = 0.0 if result.status == "penetrating" else after_time
+    after = continue_after_verdict(scene, data, q0, mode, wait)
+    mujoco.mj_forward(m, data)
+    return Replay(scene, mode, -1, result, {}, start, end, after, float(m.opt.timestep),
+                  contacts, contacts_start, contact_points(scene, data))
 
 
 def contact_points(scene: Scene, data: Any) -> np.ndarray:

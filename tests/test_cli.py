@@ -18,7 +18,7 @@ def test_unknown_command_and_option_fail_without_traceback():
     for args in (["no-such-command"], ["--no-such-option"]):
         p = subprocess.run([sys.executable, "-m", "mgg.cli.main", *args], capture_output=True, text=True)
         assert p.returncode != 0
-        assert "Traceback" not in p.stderr and "Error" in p.stderr
+        assert "Traceback" not in p.stderr and p.stderr.startswith("mgg: error: ")
 
 
 def test_import_mgg_has_no_heavy_imports():

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import click
 
+from mgg.cli.options import OUT_HELP, config_option, jobs_option
 from mgg.cli.running import command_argv, execute, exit_if_failed, split_names
 from mgg.errors import MggError
 
@@ -27,10 +28,9 @@ def resolve_objects(spec: str, set_spec: str = "builtin", fmt: str = "auto", sca
 @click.option("--num", type=int, default=None, help="Candidates per pair (planner.num_candidates).")
 @click.option("--seed", type=int, default=None, help="Run seed (run.seed).")
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Run folder (output.dir); shards go to OUT/generate/<gripper>/<object>.h5.")
-@click.option("--jobs", "-j", type=int, default=None,
-              help="Worker processes, one pair each (0 = every core; default executor.jobs).")
-@click.option("--config", "config", default=None, help="Config name or TOML file.")
+              help=OUT_HELP)
+@jobs_option()
+@config_option()
 @click.option("--progress/--no-progress", default=None,
               help="Show the progress bar (default: when stderr is a terminal).")
 def generate_cmd(grippers: str, objects: str, num: int | None, seed: int | None,
@@ -39,6 +39,8 @@ def generate_cmd(grippers: str, objects: str, num: int | None, seed: int | None,
     """Plan candidate grasps of GRIPPERS on OBJECTS with the annealing contact-energy planner.
 
     Resumable: pairs whose shard is complete are skipped.
+
+    Example: mgg generate --grippers franka,shadow --objects cube_5cm,mug --num 200 --out runs/mine
     """
     from mgg.config import load_config, override
     from mgg.pipeline.plan import plan_generate

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import click
 
+from mgg.cli.options import size_option
+
 
 @click.group()
 def grippers() -> None:
@@ -17,7 +19,10 @@ def grippers() -> None:
 @click.option("--user-dir", "user_dirs", multiple=True, type=click.Path(file_okay=False, path_type=Path),
               help="Extra user grippers directory (default: $MGG_GRIPPERS or ~/.local/share/mgg/grippers).")
 def list_cmd(user_dirs: tuple[Path, ...]) -> None:
-    """Name, fingers, degrees of freedom, driven joints and folder of every gripper."""
+    """Name, fingers, degrees of freedom, driven joints and folder of every gripper.
+
+    Example: mgg grippers list
+    """
     from mgg.grippers.registry import find_grippers
     from mgg.grippers.spec import load_spec
 
@@ -39,7 +44,10 @@ def list_cmd(user_dirs: tuple[Path, ...]) -> None:
 @click.option("--no-hold", is_flag=True, help="Skip the hold test (the labeller's fall-off test on "
               "the 0.5 kg check box at every check interval).")
 def check_cmd(names: tuple[str, ...], no_hold: bool) -> None:
-    """Check grippers by NAME or folder PATH ('all' for every registered gripper)."""
+    """Check grippers by NAME or folder PATH ('all' for every registered gripper).
+
+    Example: mgg grippers check franka shadow --no-hold
+    """
     from mgg.grippers.registry import list_grippers
     from mgg.pipeline.check import check_gripper
 
@@ -60,14 +68,16 @@ def check_cmd(names: tuple[str, ...], no_hold: bool) -> None:
 @click.argument("name")
 @click.option("--out", "out", required=True, type=click.Path(dir_okay=False, path_type=Path),
               help="PNG file to write.")
-@click.option("--width", default=640, show_default=True, help="Width of each view [px].")
-@click.option("--height", default=480, show_default=True, help="Height [px].")
-def show_cmd(name: str, out: Path, width: int, height: int) -> None:
-    """Render the open and the closed gripper with the palm frame's axes to a PNG."""
+@size_option("640x480", "Size of each view")
+def show_cmd(name: str, out: Path, size: tuple[int, int]) -> None:
+    """Render the open and the closed gripper with the palm frame's axes to a PNG.
+
+    Example: mgg grippers show franka --out franka.png --size 640x480
+    """
     from mgg.grippers.registry import get_gripper
     from mgg.report.gripper_render import render_gripper
 
-    path = render_gripper(get_gripper(name), out, width=width, height=height)
+    path = render_gripper(get_gripper(name), out, width=size[0], height=size[1])
     click.echo(f"wrote {path}")
 
 
@@ -80,7 +90,10 @@ def show_cmd(name: str, out: Path, width: int, height: int) -> None:
               help="Grippers directory to write into (default: the first user grippers dir).")
 @click.option("--force", is_flag=True, help="Replace an existing gripper folder of that name.")
 def import_cmd(model: Path, spec_path: Path, name: str | None, dest: Path | None, force: bool) -> None:
-    """Import a URDF or MJCF gripper MODEL: convex-decompose its meshes, write a gripper folder."""
+    """Import a URDF or MJCF gripper MODEL: convex-decompose its meshes, write a gripper folder.
+
+    Example: mgg grippers import robot.urdf --spec spec.toml --name mygripper
+    """
     from mgg.grippers.importer import import_gripper
 
     folder = import_gripper(model, spec_path, name=name, dest=dest, force=force)

@@ -7,6 +7,8 @@ import time
 
 import click
 
+from mgg.cli.options import config_option, size_option
+
 _SET_HELP = "'builtin' (default) or a folder of meshes (plain, Google Scanned Objects or YCB layout)."
 
 
@@ -24,7 +26,7 @@ _format_opt = click.option("--format", "fmt", type=click.Choice(["auto", "builti
 _scale_opt = click.option("--scale", type=float, default=None,
                           help="Multiply every mesh of the set (e.g. 0.001 for millimetres); "
                                "default: objects.scale of the config.")
-_config_opt = click.option("-c", "--config", default=None, help="Run config (name in configs/ or a TOML path).")
+_config_opt = config_option()
 
 
 @click.group("objects")
@@ -37,7 +39,10 @@ def objects() -> None:
 @_format_opt
 @_scale_opt
 def list_cmd(set_spec: str, fmt: str, scale: float | None) -> None:
-    """List the objects of SET (the built-in set by default)."""
+    """List the objects of SET (the built-in set by default).
+
+    Example: mgg objects list ~/data/ycb --format ycb
+    """
     from mgg.objects.loaders import list_objects
 
     sources = list_objects(set_spec, fmt, 1.0 if scale is None else scale)
@@ -59,6 +64,8 @@ def prepare_cmd(set_spec: str, ids: str, fmt: str, scale: float | None, config: 
     """Prepare every object of SET: repair, mass, CoACD parts, distance field (cached on disk).
 
     Objects that cannot be prepared are reported and skipped; the exit status is 1 if any was.
+
+    Example: mgg objects prepare builtin --ids mug,banana
     """
     from mgg.objects.loaders import list_objects, select_objects
     from mgg.objects.prepare import prepare_set
@@ -95,22 +102,21 @@ def prepare_cmd(set_spec: str, ids: str, fmt: str, scale: float | None, config: 
 @click.argument("object_id", metavar="ID")
 @click.option("--set", "set_spec", default="builtin", show_default=True, help=_SET_HELP)
 @click.option("--out", "out", required=True, type=click.Path(dir_okay=False), help="PNG file to write.")
-@click.option("--size", default="960x480", show_default=True, help="Image size WxH [pixels].")
+@size_option("960x480")
 @_format_opt
 @_scale_opt
 @_config_opt
-def show_cmd(object_id: str, set_spec: str, out: str, size: str, fmt: str, scale: float | None,
-             config: str | None) -> None:
-    """Write a picture of object ID: its mesh beside its convex parts."""
-    from mgg.errors import MggError
+def show_cmd(object_id: str, set_spec: str, out: str, size: tuple[int, int], fmt: str,
+             scale: float | None, config: str | None) -> None:
+    """Write a picture of object ID: its mesh beside its convex parts.
+
+    Example: mgg objects show mug --out mug.png --size 960x480
+    """
     from mgg.objects.loaders import find_object
     from mgg.objects.prepare import prepare_object
     from mgg.objects.show import render_object, write_png
 
-    try:
-        w, h = (int(x) for x in size.lower().split("x"))
-    except ValueError:
-        raise MggError(f"--size {size!r} is not WxH; give e.g. 960x480") from None
+    w, h = size
     cfg = _objects_cfg(config, scale)
     obj = prepare_object(find_object(object_id, set_spec, fmt, cfg.objects.scale), cfg.objects)
     path = write_png(out, render_object(obj, width=w, height=h))

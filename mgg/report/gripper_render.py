@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from mgg.grippers.model import Gripper
-from mgg.report.png import draw_text, write_png
+from mgg.report.png import caption, write_png
 
 log = logging.getLogger(__name__)
 
@@ -83,15 +83,15 @@ def render_gripper_image(gripper: Gripper, width: int = 640, height: int = 480,
                 scn.ngeom += 1
             views.append(renderer.render().copy())
     img = np.concatenate(views, axis=1)
-    draw_text(img, f"{gripper.name} open", 8, 8, color=(255, 255, 255), scale=3)
-    draw_text(img, "closed", width + 8, 8, color=(255, 255, 255), scale=3)
-    draw_text(img, "palm X Y Z = red green blue", 8, height - 20, color=(255, 255, 255), scale=2)
-    return img
+    pad = max(4, height // 60)
+    return caption(img, [(pad, pad, f"{gripper.name}: open", "top"),
+                         (width + pad, pad, "closed (1 s of closing, no object)", "top"),
+                         (pad, height - pad, "palm frame: X red, Y green, Z blue", "bottom")])
 
 
 def render_gripper(gripper: Gripper, out: Path | str, width: int = 640, height: int = 480) -> Path:
     """Write the open/closed picture of ``gripper`` to the PNG file ``out``."""
     img = render_gripper_image(gripper, width=width, height=height)
     path = write_png(out, img)
-    log.info("wrote %s (%dx%d)", path, img.shape[1], img.shape[0])
+    log.debug("wrote %s (%dx%d)", path, img.shape[1], img.shape[0])
     return path

@@ -8,8 +8,7 @@ over every source, the diagonal included (the paper's "#Success Target Grasps": 
 = 145K of its own + 561K new). Here the diagonal is measured (the source's grasps re-simulated
 on itself), not 1 by construction.
 
-Written as text (:func:`format_text`), CSV, Markdown and a heatmap PNG (:mod:`mgg.report.png`,
-no plotting library needed).
+Written as text (:func:`format_text`), CSV, Markdown and a heatmap PNG (matplotlib).
 """
 
 from __future__ import annotations
@@ -25,7 +24,7 @@ import numpy as np
 
 from mgg.grippers.registry import PAPER_ORDER, gripper_order  # noqa: F401 (re-exported)
 from mgg.io.shards import read_shard
-from mgg.report.png import colormap, draw_text, text_size, write_png
+from mgg.report.png import write_png
 
 log = logging.getLogger(__name__)
 
@@ -169,44 +168,45 @@ def to_csv(m: TransferMatrix) -> str:
     return buf.getvalue()
 
 
-def render_heatmap(m: TransferMatrix, cell: tuple[int, int] = (84, 34), scale: int = 2) -> np.ndarray:
-    """(H, W, 3) uint8 heatmap: rates as colours and digits, counts in an extra column and row."""
-    cw, ch = cell
-    label_w = max([text_size(s, scale)[0] for s in m.sources] + [text_size("TARGET OK", scale)[0]]) + 16
-    title_h, header_h = 14 * scale, 10 * scale
+def render_heatmap(m: TransferMatrix) -> np.ndarray:
+    """(H, W, 3) uint8 heatmap of the success rates (matplotlib, viridis, 0 to 1): each cell
+    gives the rate and succeeded / tried; the source grasps per row and the successful target
+    grasps per column are written beside the axes. Grey cells: nothing tried."""
+    from mgg.report.png import figure, figure_image
+
     n_s, n_t = len(m.sources), len(m.targets)
-    h = title_h + header_h + (n_s + 1) * ch + 8
-    title = f"TRANSFER SUCCESS RATE, FALL >= {m.min_fall_time:g} S (ROWS: SOURCE, COLUMNS: TARGET)"
-    w = max(label_w + (n_t + 1) * cw, text_size(title, scale)[0] + 8) + 8
-    img = np.full((h, w, 3), 255, np.uint8)
-    draw_text(img, title, 8, 4 * scale, scale=scale)
-    y0 = title_h + header_h
-    for j, t in enumerate([*m.targets, "SOURCES"]):
-        tw, _ = text_size(t, scale)
-        draw_text(img, t, label_w + j * cw + max(2, (cw - tw) // 2), title_h + 2, scale=scale)
-    rates = m.rates
-    colours = colormap(rates)
-    for i, s in enumerate(m.sources):
-        y = y0 + i * ch
-        draw_text(img, s, 8, y + (ch - 5 * scale) // 2, scale=scale)
+    fig = figure(max(640, 110 * n_t + 330), max(420, 70 * n_s + 260))
+    ax = fig.add_subplot()
+    rates = np.ma.masked_invalid(m.rates)
+    cmap = _viridis()
+    im = ax.imshow(rates, cmap=cmap, vmin=0.0, vmax=1.0, aspect="auto")
+    for i in range(n_s):
         for j in range(n_t):
-            x = label_w + j * cw
-            img[y + 1:y + ch - 1, x + 1:x + cw - 1] = colours[i, j]
-            txt = _rate_str(rates[i, j])
-            light = float(colours[i, j] @ np.array([0.299, 0.587, 0.114])) > 130  # luminance
-            tw, th = text_size(txt, scale)
-            draw_text(img, txt, x + (cw - tw) // 2, y + (ch - th) // 2,
-                      color=(0, 0, 0) if light else (255, 255, 255), scale=scale)
-        txt = str(int(m.source_grasps[i]))
-        tw, th = text_size(txt, scale)
-        draw_text(img, txt, label_w + n_t * cw + (cw - tw) // 2, y + (ch - th) // 2, scale=scale)
-    y = y0 + n_s * ch
-    draw_text(img, "TARGET OK", 8, y + (ch - 5 * scale) // 2, scale=scale)
-    for j in range(n_t):
-        txt = str(int(m.target_successes[j]))
-        tw, th = text_size(txt, scale)
-        draw_text(img, txt, label_w + j * cw + (cw - tw) // 2, y + (ch - th) // 2, scale=scale)
-    return img
+            r = m.rates[i, j]
+            txt = "-" if not np.isfinite(r) else f"{r:.2f}\n{int(m.succeeded[i, j])}/{int(m.tried[i, j])}"
+            dark = np.isfinite(r) and r < 0.6
+            ax.text(j, i, txt, ha="center", va="center", fontsize=9,
+                    color="white" if dark else "black")
+    ax.set_xticks(range(n_t), [f"{t}\n{int(s)} ok" for t, s in zip(m.targets, m.target_successes,
+                                                                   strict=True)])
+    ax.set_yticks(range(n_s), [f"{s} ({int(g)} grasps)" for s, g in zip(m.sources, m.source_grasps,
+                                                                        strict=True)])
+    ax.set_xlabel("target gripper (successful target grasps over every source)")
+    ax.set_ylabel("source gripper (source grasps transferred)")
+    what = f"fall time >= {m.min_fall_time:g} s"
+    if m.max_penetration is not None:
+        what += f", start penetration <= {m.max_penetration * 1000:g} mm"
+    ax.set_title(f"Transfer success rate ({what})")
+    bar = fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04)
+    bar.set_label("success rate (succeeded / tried)")
+    fig.tight_layout()
+    return figure_image(fig)
+
+
+def _viridis():
+    import matplotlib
+
+    return matplotlib.colormaps["viridis"].with_extremes(bad="#d0d0d0")
 
 
 def write_matrix(m: TransferMatrix, out_dir: str | os.PathLike, stem: str = "transfer_matrix") -> dict[str, Path]:
@@ -219,5 +219,5 @@ def write_matrix(m: TransferMatrix, out_dir: str | os.PathLike, stem: str = "tra
         tmp.write_text(text)
         os.replace(tmp, paths[kind])
     write_png(paths["png"], render_heatmap(m))
-    log.info("transfer matrix written to %s.{csv,md,png}", out / stem)
+    log.debug("transfer matrix written to %s.{csv,md,png}", out / stem)
     return paths

@@ -6,8 +6,8 @@ Columns (percent of a gripper's grasps): ``>3s`` held the whole test (fall time 
 share that started penetrating; the held grasps' robustness (the disturbance test's smallest
 held force) quantiles, the share at the test's cap and the largest share tied at one value;
 then the number of grasps. With the paper's 3 s test, ``>0s + failure = 100``. Written as
-text, CSV and Markdown; ``--plot`` adds fall-time and robustness histograms per gripper (PNG, drawn with :mod:`mgg.report.png`, so no
-plotting library is needed).
+text, CSV and Markdown; ``--plot`` adds fall-time and robustness histograms per gripper (PNG,
+drawn with matplotlib).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import numpy as np
 
 from mgg.errors import CorruptShard, ShardError
 from mgg.grippers.registry import gripper_order
-from mgg.report.png import draw_text, text_size, write_png
+from mgg.report.png import write_png
 
 log = logging.getLogger(__name__)
 
@@ -172,70 +172,84 @@ def to_csv(stats: list[GripperStats]) -> str:
     return "\n".join(",".join(r) for r in _rows(stats)) + "\n"
 
 
-def render_histogram(s: GripperStats, bins: int = 21, size: tuple[int, int] = (480, 300)) -> np.ndarray:
-    """(H, W, 3) uint8 picture of one gripper's fall-time histogram.
-
-    Bars: failures (fall time < 0) in red at the left, then ``bins - 1`` bins over
-    [0, test time]; the last bin holds the grasps that held.
-    """
-    w, h = size
-    img = np.full((h, w, 3), 255, dtype=np.uint8)
-    f = s.fall_times
-    tmax = max(3.0, float(np.max(f)) if f.size else 3.0)
-    edges = np.linspace(0.0, tmax + 1e-9, bins)
-    counts = np.concatenate([[np.sum(f < 0)], np.histogram(f[f >= 0], bins=edges)[0]])
-    left, right, top, bottom = 40, 12, 34, 40
-    pw, ph = w - left - right, h - top - bottom
-    img[top + ph, left - 2:left + pw] = 0
-    img[top:top + ph + 1, left - 2] = 0
-    peak = max(1, int(counts.max()))
-    bw = pw / len(counts)
-    for i, c in enumerate(counts):
-        x0, x1 = int(left + i * bw) + 1, int(left + (i + 1) * bw) - 1
-        y0 = top + ph - int(round(ph * c / peak))
-        color = (200, 60, 50) if i == 0 else (60, 110, 190)
-        if c > 0 and x1 > x0:
-            img[y0:top + ph, x0:x1] = color
-    title = f"{s.gripper} {s.n} grasps {s.percent('>3s'):.1f}% >3S"
-    draw_text(img, title.upper(), 8, 8, scale=2)
-    draw_text(img, str(peak), 4, top, scale=1)
-    draw_text(img, "0", 4, top + ph - 5, scale=1)
-    for t in (0.0, 1.0, 2.0, 3.0):
-        x = int(left + bw + (pw - bw) * t / tmax)
-        lbl = f"{t:.0f}"
-        draw_text(img, lbl, x - text_size(lbl, 1)[0] // 2, top + ph + 6, scale=1)
-    draw_text(img, "-1", int(left + bw / 2) - 3, top + ph + 6, scale=1)
-    lbl = "FALL TIME (S)"
-    draw_text(img, lbl, left + (pw - text_size(lbl, 2)[0]) // 2, h - 16, scale=2)
-    return img
+#: [s] width of the fall-time histogram's bins below the test time
+FALL_BIN = 0.25
 
 
-def render_robustness(s: GripperStats, bins: int = 20, size: tuple[int, int] = (480, 300)) -> np.ndarray:
-    """(H, W, 3) uint8 picture of one gripper's robustness histogram (held grasps, 0 to the cap)."""
-    w, h = size
-    img = np.full((h, w, 3), 255, dtype=np.uint8)
-    r, cap = s.robustness, s.cap
-    counts = np.histogram(r, bins=np.linspace(0.0, cap * (1 + 1e-9), bins + 1))[0]
-    left, right, top, bottom = 40, 12, 34, 40
-    pw, ph = w - left - right, h - top - bottom
-    img[top + ph, left - 2:left + pw] = 0
-    img[top:top + ph + 1, left - 2] = 0
-    peak = max(1, int(counts.max()))
-    bw = pw / bins
-    for i, c in enumerate(counts):
-        x0, x1 = int(left + i * bw) + 1, int(left + (i + 1) * bw) - 1
-        y0 = top + ph - int(round(ph * c / peak))
-        if c > 0 and x1 > x0:
-            img[y0:top + ph, x0:x1] = (60, 150, 90) if i < bins - 1 else (200, 140, 40)
-    draw_text(img, f"{s.gripper} {r.size} held, {s.at_cap():.0f}% at cap".upper(), 8, 8, scale=2)
-    draw_text(img, str(peak), 4, top, scale=1)
-    for t in np.linspace(0.0, cap, 4):
-        lbl = f"{t:.0f}"
-        x = int(left + pw * t / cap)
-        draw_text(img, lbl, x - text_size(lbl, 1)[0] // 2, top + ph + 6, scale=1)
-    lbl = "ROBUSTNESS (N)"
-    draw_text(img, lbl, left + (pw - text_size(lbl, 2)[0]) // 2, h - 16, scale=2)
-    return img
+def _bar_labels(ax, bars, counts) -> None:
+    for b, c in zip(bars, counts, strict=True):
+        if c:
+            ax.annotate(f"{int(c)}", (b.get_x() + b.get_width() / 2, b.get_height()),
+                        ha="center", va="bottom", fontsize=8, xytext=(0, 1),
+                        textcoords="offset points")
+
+
+def _tidy(ax) -> None:
+    from matplotlib.ticker import MaxNLocator
+
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.spines[["top", "right"]].set_visible(False)
+    ax.margins(y=0.12)
+
+
+def render_histogram(s: GripperStats, size: tuple[int, int] = (960, 600)) -> np.ndarray:
+    """(H, W, 3) uint8 fall-time histogram of one gripper (matplotlib): the failures (fall
+    time -1: no contact, partial contact, penetrating, unstable) as their own bar, the grasps
+    that fell in bins of :data:`FALL_BIN` seconds, and those held the whole test (fall time =
+    test time) as their own bar, each bar labelled with its count."""
+    from mgg.report.png import figure, figure_image
+
+    f = np.asarray(s.fall_times, dtype=float)
+    test = max(3.0, float(f.max()) if f.size else 3.0)
+    held = f >= test - 1e-9
+    edges = np.arange(0.0, test + 1e-9, FALL_BIN)
+    fell = np.histogram(f[(f >= 0) & ~held], bins=edges)[0]
+    counts = np.concatenate([[int(np.sum(f < 0))], fell, [int(held.sum())]])
+    labels = ["failed\n(-1)"] + [f"{a:g}-{b:g}" for a, b in zip(edges[:-1], edges[1:], strict=True)] \
+        + [f"held\n{test:g} s"]
+    colours = ["#c0392b"] + ["#2e6db4"] * len(fell) + ["#27ae60"]
+    fig = figure(*size)
+    ax = fig.add_subplot()
+    x = np.arange(len(counts))
+    _bar_labels(ax, ax.bar(x, counts, color=colours, width=0.85), counts)
+    ax.set_xticks(x, labels, fontsize=7, rotation=0)
+    ax.set_xlabel(f"fall-off time [s] (bins of {FALL_BIN:g} s; failed: never touched, "
+                  "partial contact, penetrating or unstable)")
+    ax.set_ylabel("grasps")
+    ax.set_title(f"{s.gripper}: {s.n} grasps, {s.percent('>3s'):.1f} % held the whole "
+                 f"{test:g} s test, {s.percent('failure'):.1f} % failed")
+    _tidy(ax)
+    fig.tight_layout()
+    return figure_image(fig)
+
+
+def render_robustness(s: GripperStats, bins: int = 20, size: tuple[int, int] = (960, 600)) -> np.ndarray:
+    """(H, W, 3) uint8 robustness histogram of one gripper's held grasps (matplotlib): the
+    smallest force held over the six directions, in ``bins`` bins from 0 to the cap; grasps
+    that reached the cap (the test could not tell them apart) are their own bar."""
+    from mgg.report.png import figure, figure_image
+
+    r, cap = np.asarray(s.robustness, dtype=float), float(s.cap)
+    at_cap = r >= cap * (1 - 1e-6)
+    edges = np.linspace(0.0, cap, bins + 1)
+    counts = np.concatenate([np.histogram(r[~at_cap], bins=edges)[0], [int(at_cap.sum())]])
+    fig = figure(*size)
+    ax = fig.add_subplot()
+    width = edges[1] - edges[0]
+    centres = np.concatenate([edges[:-1] + width / 2, [cap + width]])
+    colours = ["#2e8b57"] * bins + ["#d68910"]
+    _bar_labels(ax, ax.bar(centres, counts, width=0.9 * width, color=colours), counts)
+    ticks = np.linspace(0.0, cap, min(bins, 10) + 1)[:-1]
+    ax.set_xticks([*ticks, cap + width], [f"{v:g}" for v in ticks] + [f"at cap\n{cap:g}"],
+                  fontsize=8)
+    ax.set_xlabel("robustness [N]: smallest force held along the palm's \u00b1x, \u00b1y, "
+                  f"\u00b1z (bins of {width:g} N)")
+    ax.set_ylabel("held grasps")
+    ax.set_title(f"{s.gripper}: {r.size} held grasps, robustness p10/p50/p90 "
+                 f"{s.robustness_quantiles()} N, {s.at_cap():.0f} % at the {cap:g} N cap")
+    _tidy(ax)
+    fig.tight_layout()
+    return figure_image(fig)
 
 
 def _write_text(path: Path, text: str) -> None:
@@ -260,5 +274,5 @@ def write_stats(stats: list[GripperStats], out_dir: str | os.PathLike, stem: str
             if s.robustness.size and np.isfinite(s.cap):
                 paths[f"robustness_{s.gripper}"] = write_png(out / f"robustness_{s.gripper}.png",
                                                              render_robustness(s))
-    log.info("Table II written to %s.{csv,md}", out / stem)
+    log.debug("Table II written to %s.{csv,md}", out / stem)
     return paths
