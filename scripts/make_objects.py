@@ -1,7 +1,8 @@
 """Build the built-in object set in ``objects/`` (meshes + ``index.json``), reproducibly.
 
 Every object is made from trimesh primitives, surfaces of revolution and manifold3d booleans,
-with fixed parameters and no randomness, so running this script again writes the same files.
+with fixed parameters; the scanned-like objects (tens of thousands of triangles, a noisy
+surface) take their noise from fixed seeds, so running this script again writes the same files.
 Sizes are realistic everyday sizes in metres (3 to 25 cm on the longest side). Each mesh is
 centred on its bounding box; the mesh file's frame is the object frame.
 
@@ -180,6 +181,48 @@ def ellipsoid() -> trimesh.Trimesh:
     return m
 
 
+def scanned(m: trimesh.Trimesh, edge: float, noise: float, seed: int) -> trimesh.Trimesh:
+    """A scanned-looking copy of a solid: subdivided until no edge is longer than ``edge`` [m]
+    (tens of thousands of triangles), every vertex moved along its normal by Gaussian noise
+    of standard deviation ``noise`` [m] from a fixed seed (the same file every run)."""
+    m = m.copy()
+    m.merge_vertices()
+    v, f = trimesh.remesh.subdivide_to_size(m.vertices, m.faces, max_edge=edge)
+    out = trimesh.Trimesh(v, f)
+    out.merge_vertices()
+    rng = np.random.default_rng(seed)
+    out.vertices = out.vertices + out.vertex_normals * rng.normal(0.0, noise, (len(out.vertices), 1))
+    return out
+
+
+def jug() -> trimesh.Trimesh:
+    """A scanned-like jug (a detergent bottle): a revolved body with a shoulder and a neck,
+    and a hollow loop handle from the shoulder to the lower body (a concave hole to grasp
+    through), with surface noise."""
+    body = revolve([(0, 0), (0.045, 0), (0.047, 0.006), (0.047, 0.150), (0.038, 0.175),
+                    (0.016, 0.190), (0.016, 0.215), (0, 0.215)], 64)
+    s = np.linspace(0, 1, 24)
+    ang = np.pi * s
+    path = np.stack([0.046 + 0.030 * np.sin(ang), np.zeros_like(s), 0.105 + 0.050 * np.cos(ang)], axis=1)
+    handle = tube(path, np.full(len(s), 0.008), sections=20)
+    return scanned(union(body, handle), edge=0.0095, noise=0.0002, seed=1)
+
+
+def drill() -> trimesh.Trimesh:
+    """A scanned-like cordless drill: a motor housing (cylinder) with a chuck and bit, a
+    slanted pistol grip and a battery pack below it, with surface noise."""
+    housing = trimesh.creation.cylinder(radius=0.028, height=0.15, sections=48)
+    housing.apply_transform(rot(np.pi / 2, [0, 1, 0]))
+    chuck = trimesh.creation.cylinder(radius=0.017, height=0.04, sections=32)
+    chuck.apply_transform(trimesh.transformations.translation_matrix([0.094, 0, 0]) @ rot(np.pi / 2, [0, 1, 0]))
+    bit = trimesh.creation.cylinder(radius=0.004, height=0.05, sections=16)
+    bit.apply_transform(trimesh.transformations.translation_matrix([0.135, 0, 0]) @ rot(np.pi / 2, [0, 1, 0]))
+    grip = box([0.034, 0.030, 0.11])
+    grip.apply_transform(trimesh.transformations.translation_matrix([-0.025, 0, -0.065]) @ rot(0.25, [0, 1, 0]))
+    battery = box([0.085, 0.060, 0.035], [-0.035, 0, -0.125])
+    return scanned(union(housing, chuck, bit, grip, battery), edge=0.0075, noise=0.0002, seed=2)
+
+
 def _cyl(r, h, sections=SECTIONS):
     return lambda: trimesh.creation.cylinder(radius=r, height=h, sections=sections)
 
@@ -222,6 +265,12 @@ OBJECTS: list[tuple[str, str, str, Callable[[], trimesh.Trimesh], str]] = [
     ("dumbbell", "dumbbell", "dumbbell", dumbbell, "two spheres r 2.5 cm joined by a bar (manifold)"),
     ("u_channel", "U-channel", "bracket", u_channel, "box minus slot (manifold)"),
     ("cross", "plus-shaped block", "bracket", cross, "union of two boxes (manifold)"),
+    ("jug", "jug with handle (scanned-like)", "bottle", jug,
+     "revolved body r 4.7 cm h 21.5 cm union loop handle (manifold), subdivided to 9.5 mm edges, "
+     "0.2 mm normal noise (seed 1)"),
+    ("drill", "cordless drill (scanned-like)", "tool", drill,
+     "union of housing, chuck, bit, slanted grip, battery (manifold), subdivided to 7.5 mm edges, "
+     "0.2 mm normal noise (seed 2)"),
 ]
 
 
