@@ -12,7 +12,10 @@ from mgg.cli.options import size_option
 
 @click.group()
 def grippers() -> None:
-    """The gripper library: list, check, render and import grippers."""
+    """The gripper library: list, check, render and import grippers.
+
+    Example: mgg grippers list
+    """
 
 
 @grippers.command("list")

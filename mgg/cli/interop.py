@@ -12,7 +12,10 @@ from mgg.errors import MggError
 
 @click.group("import")
 def import_group() -> None:
-    """Read grasps made by other tools into mgg shards."""
+    """Read grasps made by other tools into mgg shards.
+
+    Example: mgg import mgg-json release/ --out runs/release
+    """
 
 
 @import_group.command("mgg-json")
@@ -24,7 +27,7 @@ def import_group() -> None:
 @click.option("--format", "fmt", default=None, type=click.Choice(["auto", "folder", "gso", "ycb"]),
               help="Layout of the object set (default: the config's run.object_format).")
 @click.option("--scale", type=float, default=None, help="Scale of the object set's meshes.")
-@click.option("--config", "config", default=None, help="Config name or TOML file (default: default).")
+@click.option("-c", "--config", "config", default=None, help="Config name or TOML file (default: default).")
 @click.option("--quat-order", "quat_order", default="auto", type=click.Choice(["auto", "wxyz", "xyzw"]),
               help="Quaternion order of the files' poses (auto: the release's w-first, refused "
                    "when the grasps only face their object read x-y-z-w).")
@@ -39,6 +42,8 @@ def import_mgg_json(src: Path, out: Path, objects: str | None, fmt: str | None, 
     The release's labels become label shards (its fall times also kept in release_fall_time);
     `mgg label OUT --out NEW` re-labels the same grasps in MuJoCo and `mgg import compare NEW`
     sets the two side by side.
+
+    Example: mgg import mgg-json release/ --out runs/release
     """
     from mgg.config import load_config, override
     from mgg.interop.mgg_json import import_release
@@ -54,7 +59,10 @@ def import_mgg_json(src: Path, out: Path, objects: str | None, fmt: str | None, 
 @import_group.command("compare")
 @click.argument("run", type=click.Path(exists=True, path_type=Path))
 def import_compare(run: Path) -> None:
-    """Per gripper, the release's labels against mgg's in RUN's re-labelled label shards."""
+    """Per gripper, the release's labels against mgg's in RUN's re-labelled label shards.
+
+    Example: mgg import compare runs/relabelled
+    """
     from mgg.interop.mgg_json import compare_release
 
     base = run / "label" if (run / "label").is_dir() else run
@@ -79,7 +87,10 @@ def import_compare(run: Path) -> None:
 @click.option("--stage", default="label", type=click.Choice(["label", "transfer"]),
               help="Which shards to export.")
 def export_cmd(run: Path, fmt: str, out: Path, stage: str) -> None:
-    """Export RUN's label (or transfer) shards to formats other grasp tools read."""
+    """Export RUN's label (or transfer) shards to formats other grasp tools read.
+
+    Example: mgg export runs/quick --format acronym --out exports/quick
+    """
     from mgg.interop.export import export_run
 
     paths = export_run(run, fmt, out, stage)
@@ -92,7 +103,10 @@ def export_cmd(run: Path, fmt: str, out: Path, stage: str) -> None:
 @click.option("--out", "out", required=True, type=click.Path(dir_okay=False, path_type=Path),
               help="MJCF file to write (open it with `python -m mujoco.viewer --mjcf FILE`).")
 def export_scene_cmd(shard: Path, index: int, out: Path) -> None:
-    """One grasp of SHARD as an MJCF scene; from its keyframe "release", stepping is the test."""
+    """One grasp of SHARD as an MJCF scene; from its keyframe "release", stepping is the test.
+
+    Example: mgg export-scene runs/quick/label/franka/mug.h5 --index 0 --out mug_0.xml
+    """
     from mgg.interop.export import export_scene
 
     path = export_scene(shard, index, out)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import click
 
+from mgg.cli.options import CONFIG_HELP, OUT_HELP, config_option, jobs_option
 from mgg.cli.running import command_argv, command_config, execute, exit_if_failed
 from mgg.errors import MggError
 
@@ -15,23 +16,23 @@ log = logging.getLogger(__name__)
 
 @click.command("label")
 @click.argument("generate_dir", type=click.Path(exists=True, path_type=Path))
-@click.option("--out", "out", required=True, type=click.Path(file_okay=False, path_type=Path),
-              help="Run folder: shards go to OUT/label/<gripper>/<object>.h5.")
-@click.option("--jobs", "-j", type=int, default=None,
-              help="Worker processes, one pair each (0 = every core; default: executor.jobs).")
-@click.option("--config", "config", default=None,
-              help="Config name or TOML file (default: the one stored in the generate shards).")
+@click.option("--out", "out", default=None, type=click.Path(file_okay=False, path_type=Path),
+              help=OUT_HELP)
+@jobs_option()
+@config_option(CONFIG_HELP + " Default: the one stored in the generate shards.")
 @click.option("--progress/--no-progress", default=None,
               help="Show the progress bar (default: when stderr is a terminal).")
 @click.option("--allow-mesh-change", is_flag=True, default=None,
               help="Label even where an object's mesh differs from the one generated on "
                    "(run.allow_mesh_change).")
-def label_cmd(generate_dir: Path, out: Path, jobs: int | None, config: str | None,
+def label_cmd(generate_dir: Path, out: Path | None, jobs: int | None, config: str | None,
               progress: bool | None, allow_mesh_change: bool | None) -> None:
     """Label every candidate grasp under GENERATE_DIR by its fall-off time.
 
     GENERATE_DIR is a run folder holding generate/ (or that folder, or one shard). Resumable:
     complete label shards are kept.
+
+    Example: mgg label runs/mine --out runs/mine --jobs 2
     """
     from mgg.config import override
     from mgg.io.shards import open_checked, read_shard
@@ -52,9 +53,11 @@ def label_cmd(generate_dir: Path, out: Path, jobs: int | None, config: str | Non
             pairs[(g, o)] = p
     if not pairs:
         raise MggError(f"{generate_dir}: no generate shards (only {stage} ones); run `mgg generate` first")
-    cfg = override(command_config(config, shards[0]), executor__jobs=jobs, output__dir=str(out),
+    cfg = override(command_config(config, shards[0]), executor__jobs=jobs,
+                   output__dir=str(out) if out is not None else None,
                    run__allow_mesh_change=allow_mesh_change or None)
     for p in pairs.values():
         check_recorded_mesh(read_shard(p, fields=[]).object, cfg, p)
+    out = Path(cfg.output.dir)
     result = execute(cfg, plan_label(pairs), out, command_argv("label"), progress=progress)
     exit_if_failed(result)

@@ -64,7 +64,10 @@ def _os_error_line(e: OSError) -> str:
 @click.option("-v", "--verbose", count=True, help="More log output (-vv for debug).")
 @click.option("-q", "--quiet", is_flag=True, help="Only warnings and errors.")
 def cli(verbose: int, quiet: bool) -> None:
-    """mgg: physics-labelled grasp datasets for many robot grippers, built in MuJoCo."""
+    """mgg: physics-labelled grasp datasets for many robot grippers, built in MuJoCo.
+
+    Example: mgg run quick --out runs/quick
+    """
     level = logging.WARNING if quiet else (logging.DEBUG if verbose > 1 else logging.INFO)
     # mgg's own loggers at the chosen level; other libraries' only from -vv on
     logging.basicConfig(format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)

@@ -31,7 +31,10 @@ _config_opt = config_option()
 
 @click.group("objects")
 def objects() -> None:
-    """Object sets: list, prepare (repair, mass, convex parts, distance field), show."""
+    """Object sets: list, prepare (repair, mass, convex parts, distance field), show.
+
+    Example: mgg objects list
+    """
 
 
 @objects.command("list")

@@ -11,9 +11,13 @@ import click
 @click.argument("run_dir", type=click.Path(exists=True, path_type=Path))
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Where table2.csv / table2.md (and plots) go (default: RUN_DIR/stats).")
-@click.option("--plot", is_flag=True, help="Also write a fall-time histogram PNG per gripper.")
+@click.option("--plot", is_flag=True,
+              help="Also write fall-time and robustness histograms (PNG) per gripper.")
 def stats_cmd(run_dir: Path, out: Path | None, plot: bool) -> None:
-    """Print Table II for the label shards under RUN_DIR and write it as CSV and Markdown."""
+    """Print Table II for the label shards under RUN_DIR and write it as CSV and Markdown.
+
+    Example: mgg stats runs/quick --plot
+    """
     from mgg.report.stats import compute_stats, format_text, write_stats
 
     stats = compute_stats(run_dir)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import click
 
+from mgg.cli.options import CONFIG_HELP, OUT_HELP, config_option, jobs_option
 from mgg.cli.running import command_argv, command_config, execute, exit_if_failed, split_names
 from mgg.errors import MggError, UnknownObject
 
@@ -45,8 +46,8 @@ def _print_matrix(out: Path, min_fall_time: float, write: bool = True,
 
 @click.command("transfer")
 @click.argument("label_dir", type=click.Path(exists=True, file_okay=False, path_type=Path))
-@click.option("--out", "out", required=True, type=click.Path(file_okay=False, path_type=Path),
-              help="Run folder: shards go to OUT/transfer/<target>/<object>.h5.")
+@click.option("--out", "out", default=None, type=click.Path(file_okay=False, path_type=Path),
+              help=OUT_HELP)
 @click.option("--targets", default=None,
               help="Comma-separated target grippers, or 'all' (default: every gripper in LABEL_DIR).")
 @click.option("--objects", "object_ids", default=None, help="Comma-separated object ids (default: all).")
@@ -54,18 +55,16 @@ def _print_matrix(out: Path, min_fall_time: float, write: bool = True,
               help="Successful source grasps sampled per object-gripper pair (default 500).")
 @click.option("--min-fall-time", type=float, default=None,
               help="[s] fall time a grasp needs to count as successful (default 3).")
-@click.option("--jobs", "-j", type=int, default=None,
-              help="Worker processes, one pair each (0 = every core; default: executor.jobs).")
-@click.option("--config", "config", default=None,
-              help="Config name or TOML file (default: the label run's config.toml, else the one "
-                   "stored in its shards).")
+@jobs_option()
+@config_option(CONFIG_HELP + " Default: the label run's config.toml, else the one stored in "
+               "its shards.")
 @click.option("--matrix/--no-matrix", default=True, help="Print and write the transfer matrix at the end.")
 @click.option("--progress/--no-progress", default=None,
               help="Show the progress bar (default: when stderr is a terminal).")
 @click.option("--allow-mesh-change", is_flag=True, default=None,
               help="Transfer even where an object's mesh differs from the one labelled "
                    "(run.allow_mesh_change).")
-def transfer_cmd(label_dir: Path, out: Path, targets: str | None, object_ids: str | None,
+def transfer_cmd(label_dir: Path, out: Path | None, targets: str | None, object_ids: str | None,
                  per_pair: int | None, min_fall_time: float | None, jobs: int | None,
                  config: str | None, matrix: bool, progress: bool | None,
                  allow_mesh_change: bool | None) -> None:
@@ -73,6 +72,8 @@ def transfer_cmd(label_dir: Path, out: Path, targets: str | None, object_ids: st
 
     LABEL_DIR is a run folder holding label/ (or the label/ folder itself). Resumable: complete
     shards are kept; run again to finish an interrupted run.
+
+    Example: mgg transfer runs/mine --out runs/mine --targets all --per-pair 100
     """
     from mgg.config import override
     from mgg.pipeline.plan import plan_transfer
@@ -83,7 +84,9 @@ def transfer_cmd(label_dir: Path, out: Path, targets: str | None, object_ids: st
         raise MggError(f"{label_dir}: no label shards (<gripper>/<object>.h5); run `mgg label` first")
     cfg = override(_run_config(config, label_dir), transfer__per_pair=per_pair,
                    transfer__min_fall_time=min_fall_time, executor__jobs=jobs,
-                   output__dir=str(out), run__allow_mesh_change=allow_mesh_change or None)
+                   output__dir=str(out) if out is not None else None,
+                   run__allow_mesh_change=allow_mesh_change or None)
+    out = Path(cfg.output.dir)
     sources = sorted({g for g, _ in shards})
     objects = sorted({o for _, o in shards})
     for o in split_names(object_ids):
