@@ -317,6 +317,46 @@ def replay_grasp(scene: Scene, palm_pose_in_object: np.ndarray, joints: np.ndarr
                   contacts, contacts_start, contact_points(scene, data))
 
 
+def record_test(scene: Scene, palm_pose_in_object: np.ndarray, joints: np.ndarray | None,
+                mode: str = "label", after_time: float = AFTER_VERDICT
+                ) -> tuple[GraspRow, np.ndarray, int]:
+    """The fall-off test of one grasp as the labeller runs it, recorded: (its result, ``qpos``
+    at every simulation step from the start to the verdict and then ``after_time`` seconds
+    past it, the number of steps up to the verdict). A grasp not simulated (penetrating)
+    gives its start state alone."""
+    import mujoco
+
+    from mgg.sim.controller import initial_joints, set_start_state
+    from mgg.sim.labeller import Labeller
+
+    frames: list[np.ndarray] = []
+    last_qvel: list[np.ndarray] = []
+
+    class _Recording(Labeller):
+        def _advance(self, act, steps, tr):  # every chunk the backend stepped, slot 0
+            frames.append(np.array(tr.qpos[0]))
+            last_qvel[:] = [np.array(tr.qvel[0, -1])]
+            super()._advance(act, steps, tr)
+
+    pose = np.asarray(palm_pose_in_object, dtype=float)
+    q = None if joints is None else np.asarray(joints, dtype=float)
+    lab = _Recording(scene, mode, None, "mujoco", jobs=1, batch=1)
+    result = lab.run(pose[None], None if q is None else q[None]).row(0)
+    m = scene.model
+    data = mujoco.MjData(m)
+    q0 = initial_joints(scene, q, mode)
+    set_start_state(scene, data, q0, scene.object_start_pose(pose))
+    mujoco.mj_forward(m, data)
+    test = np.concatenate([data.qpos[None].copy(), *frames]) if frames else data.qpos[None].copy()
+    if result.status == "penetrating" or not frames:
+        return result, test, len(test)
+    data.qpos[:] = test[-1]
+    data.qvel[:] = last_qvel[0]
+    mujoco.mj_forward(m, data)
+    after = continue_after_verdict(scene, data, q0, mode, after_time)
+    return result, np.concatenate([test, after]), len(test)
+
+
 def contact_points(scene: Scene, data: Any) -> np.ndarray:
     """(K, 3) world positions of the contacts between the gripper and the object."""
     pts = []

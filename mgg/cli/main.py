@@ -85,9 +85,10 @@ from mgg.cli.run import run_cmd  # noqa: E402
 from mgg.cli.show import show_cmd  # noqa: E402
 from mgg.cli.stats import stats_cmd  # noqa: E402
 from mgg.cli.transfer import transfer_cmd, transfer_matrix_cmd  # noqa: E402
+from mgg.cli.view import view_cmd  # noqa: E402
 
 for _command in (grippers, objects, generate_cmd, label_cmd, transfer_cmd, transfer_matrix_cmd,
-                 stats_cmd, show_cmd, run_cmd, import_group, export_cmd, export_scene_cmd):
+                 stats_cmd, show_cmd, run_cmd, import_group, export_cmd, export_scene_cmd, view_cmd):
     cli.add_command(_command)
 
 
