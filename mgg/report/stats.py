@@ -27,6 +27,10 @@ from mgg.report.png import write_png
 log = logging.getLogger(__name__)
 
 THRESHOLDS = (3.0, 2.0, 1.0, 0.0)  # [s] the paper's columns
+#: what the columns count, printed under the table (the paper's "> 3 s" is "at least 3 s":
+#: a held grasp's fall time is the test time, 3 s)
+LEGEND = (">Ts %: fall time of at least T s (>3s: held the whole 3 s test); failure %: fall "
+          "time -1 (no or partial contact, penetrating, unstable)")
 COLUMNS = ("gripper", "fingers", ">3s %", ">2s %", ">1s %", ">0s %", "failure %", "unstable",
            "penetrating %", "robust p10/p50/p90 N", "at cap %", "max tie %", "grasps", "pairs")
 
@@ -156,7 +160,7 @@ def format_text(stats: list[GripperStats]) -> str:
     lines = ["  ".join(c.ljust(w[i]) if i == 0 else c.rjust(w[i]) for i, c in enumerate(r))
              for r in rows]
     lines.insert(1, "  ".join("-" * x for x in w))
-    return "\n".join(lines) + "\n"
+    return "\n".join([*lines, LEGEND]) + "\n"
 
 
 def to_markdown(stats: list[GripperStats]) -> str:
@@ -164,7 +168,7 @@ def to_markdown(stats: list[GripperStats]) -> str:
     rows = _rows(stats)
     out = ["| " + " | ".join(rows[0]) + " |", "|" + "|".join(["---"] + ["---:"] * (len(COLUMNS) - 1)) + "|"]
     out += ["| " + " | ".join(r) + " |" for r in rows[1:]]
-    return "\n".join(out) + "\n"
+    return "\n".join([*out, "", LEGEND]) + "\n"
 
 
 def to_csv(stats: list[GripperStats]) -> str:
