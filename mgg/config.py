@@ -42,16 +42,68 @@ def _check_range(section: str, name: str, value: float, lo: float | None = None,
         raise OutOfRange(f"{section}.{name}", value, lo, hi, lo_open)
 
 
+OBJECT_SET_FORMATS = ("auto", "builtin", "folder", "gso", "ycb")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ObjectSetConfig:
+    """One object source of a run: a set folder (or "builtin"), its layout and its scale."""
+
+    path: str
+    format: str = "auto"
+    scale: float = 1.0
+
+    def validate(self, where: str = "run.objects") -> None:
+        if not isinstance(self.path, str) or not self.path:
+            raise WrongType(f"{where}.path", self.path, "a non-empty string", "'builtin' or a folder")
+        if self.format not in OBJECT_SET_FORMATS:
+            raise NotAllowed(f"{where}.format", self.format, OBJECT_SET_FORMATS)
+        if isinstance(self.scale, bool) or not isinstance(self.scale, (int, float)) or not self.scale > 0:
+            raise OutOfRange(f"{where}.scale", self.scale, 0, None, True)
+
+
+def _object_sets(value: Any) -> str | tuple[ObjectSetConfig, ...]:
+    """``run.objects`` as given: a set name or folder (str), or a list of sources, each a table
+    ``{path, format, scale}`` (or a plain path)."""
+    if isinstance(value, str) or (isinstance(value, tuple) and all(isinstance(v, ObjectSetConfig) for v in value)):
+        return value
+    if not isinstance(value, (list, tuple)) or not value:
+        raise WrongType("run.objects", value, "a set name, a folder or a non-empty list of sources",
+                        "'builtin', a folder, or [{ path = '...', format = 'gso', scale = 1.0 }, ...]")
+    out = []
+    for i, v in enumerate(value):
+        if isinstance(v, str):
+            v = {"path": v}
+        if isinstance(v, ObjectSetConfig):
+            v = dataclasses.asdict(v)
+        if not isinstance(v, dict):
+            raise WrongType(f"run.objects[{i}]", v, "a table", "{ path = '...', format = 'gso', scale = 1.0 }")
+        unknown = set(v) - {"path", "format", "scale"}
+        if unknown:
+            raise UnknownKey(f"run.objects[{i}].{sorted(unknown)[0]}", ("path", "format", "scale"))
+        if "path" not in v:
+            raise WrongType(f"run.objects[{i}].path", None, "a non-empty string", "'builtin' or a folder")
+        src = ObjectSetConfig(path=v["path"], format=v.get("format", "auto"), scale=v.get("scale", 1.0))
+        src.validate(f"run.objects[{i}]")
+        out.append(dataclasses.replace(src, scale=float(src.scale)))
+    return tuple(out)
+
+
 @dataclass(frozen=True, kw_only=True)
 class RunConfig:
     """What to run: which grippers on which objects, and the run seed."""
 
     grippers: tuple[str, ...] = ("franka", "fetch", "robotiq3f")
-    objects: str = "builtin"  # an object set name or a folder path
+    # an object set name or a folder, or a list of sources ({ path, format, scale } each)
+    objects: str | tuple[ObjectSetConfig, ...] = "builtin"
     object_ids: tuple[str, ...] = ()  # a subset of the set's ids; empty = all
+    object_ids_file: str = ""  # a file of object ids (one a line, # comments): a subset too
     object_format: Literal["auto", "folder", "gso", "ycb"] = "auto"
     seed: int = 0
     allow_mesh_change: bool = False  # label/transfer/show a shard whose object's mesh changed
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "objects", _object_sets(self.objects))
 
     def validate(self) -> None:
         if not self.grippers:
@@ -72,9 +124,13 @@ class ObjectsConfig:
     coacd_face_budget: int = 5000  # meshes above this are simplified before decomposition
     coacd_seed: int = 0
     coacd_mcts_iterations: int = 60  # CoACD's search effort (its default 150 costs 1.7x, same parts)
-    # mesh volume / hull volume at or above which the hull is the one part (no CoACD)
-    convex_ratio: float = 0.995
-    coacd_time_budget: float = 0.0  # [CPU s] per object; over it: warning, convex hull; 0 = none
+    # mesh volume / hull volume at or above which the hull is the one part, without CoACD: a
+    # hull within 5.3 % of the mesh's volume; scans of a can and a foam brick measure 0.953 and
+    # 0.978, the most convex concave built-in object (the bottle) 0.914 (scripts/bench_prepare.py)
+    convex_ratio: float = 0.95
+    coacd_time_budget: float = 60.0  # [CPU s] per object; over it: warning, convex hull; 0 = none
+    # parts more than this share larger than the mesh are made again, finer (up to twice); 0 = never
+    coacd_max_volume_error: float = 0.0
     sdf_resolution: int = 64  # voxels along the longest side
     sdf_max_spacing: float = 0.0025  # [m] voxels no larger than this (long objects, thin walls)
     cache_dir: str = ""  # empty: $MGG_CACHE or ~/.cache/mgg
@@ -91,6 +147,7 @@ class ObjectsConfig:
         _check_range(s, "coacd_mcts_iterations", self.coacd_mcts_iterations, 10, 2000)
         _check_range(s, "convex_ratio", self.convex_ratio, 0.5, 1)
         _check_range(s, "coacd_time_budget", self.coacd_time_budget, 0, None)
+        _check_range(s, "coacd_max_volume_error", self.coacd_max_volume_error, 0, 10)
         _check_range(s, "sdf_resolution", self.sdf_resolution, 16, 512)
         _check_range(s, "sdf_max_spacing", self.sdf_max_spacing, 0.0002, 0.05)
 
@@ -327,6 +384,8 @@ def _coerce(section: str, key: str, value: Any, tp: Any) -> Any:
         allowed = typing.get_args(tp)
         if value not in allowed or type(value) is not type(allowed[0]) and not (
                 isinstance(value, int) and isinstance(allowed[0], int)):
+    if isinstance(v, dict):  # an inline table
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
             raise NotAllowed(where, value, allowed)
         return value
     if origin is tuple:

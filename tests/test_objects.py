@@ -464,3 +464,156 @@ def test_cli_list_prepare_show(tmp_path, monkeypatch):
 def test_object_source_is_plain_data():
     s = ObjectSource("a", "a", Path("/x.obj"))
     assert s.scale == 1.0 and s.category == "" and s.set_name == ""
+
+
+# --- several sources, portable records, fast preparation ----------------------------------
+
+
+def _gso_and_ycb(tmp_path: Path) -> tuple[Path, Path]:
+    """A Google Scanned Objects folder and a YCB folder, in their own layouts."""
+    gso, ycb = tmp_path / "data" / "gso", tmp_path / "data" / "ycb"
+    for name, ext in (("Can_Thing", (0.06, 0.06, 0.1)), ("Toy_Block", (0.05, 0.05, 0.05))):
+        write_mesh(gso / name / "meshes" / "model.obj", _box(*ext))
+    write_mesh(ycb / "003_cracker_box" / "google_16k" / "textured.obj", _box(0.16, 0.06, 0.21))
+    write_mesh(ycb / "010_potted_meat_can" / "google_16k" / "nontextured.ply", _box(0.1, 0.05, 0.08))
+    return gso, ycb
+
+
+def test_several_sources_keep_their_sets_ids(tmp_path):
+    from mgg.config import config_from_dict
+
+    gso, ycb = _gso_and_ycb(tmp_path)
+    cfg = config_from_dict({"run": {"objects": [{"path": str(gso), "format": "gso"},
+                                                {"path": str(ycb), "format": "ycb", "scale": 0.5}]}})
+    sources = list_objects(cfg.run.objects)
+    assert [s.id for s in sources] == ["003_cracker_box", "010_potted_meat_can", "Can_Thing", "Toy_Block"]
+    by_id = {s.id: s for s in sources}
+    assert by_id["Can_Thing"].relpath == "Can_Thing/meshes/model.obj" and by_id["Can_Thing"].scale == 1.0
+    assert by_id["003_cracker_box"].relpath == "003_cracker_box/google_16k/textured.obj"
+    assert by_id["003_cracker_box"].scale == 0.5 and by_id["003_cracker_box"].set_name == "ycb"
+    assert find_object("Toy_Block", cfg.run.objects).path == gso / "Toy_Block" / "meshes" / "model.obj"
+    # the list survives the config's TOML round trip
+    from mgg.config import tomllib
+
+    again = config_from_dict(tomllib.loads(cfg.to_toml()))
+    assert again.run.objects == cfg.run.objects
+
+
+def test_an_id_in_two_sources_is_refused_naming_both(tmp_path):
+    from mgg.errors import ObjectSetError
+
+    gso, _ = _gso_and_ycb(tmp_path)
+    other = tmp_path / "other"
+    write_mesh(other / "Toy_Block" / "meshes" / "model.obj", _box(0.04, 0.04, 0.04))
+    with pytest.raises(ObjectSetError, match=r"'Toy_Block' is in two sources: .*gso/Toy_Block.*other/Toy_Block"):
+        list_objects([{"path": str(gso), "format": "gso"}, {"path": str(other), "format": "gso"}])
+
+
+def test_bad_source_lists_are_refused(tmp_path):
+    from mgg.config import config_from_dict
+    from mgg.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"run.objects\[0\].format = 'obj' is not allowed"):
+        config_from_dict({"run": {"objects": [{"path": "x", "format": "obj"}]}})
+    with pytest.raises(ConfigError, match=r"run.objects\[1\].where"):
+        config_from_dict({"run": {"objects": [{"path": "x"}, {"path": "y", "where": 1}]}})
+    with pytest.raises(ConfigError, match=r"run.objects\[0\].scale"):
+        config_from_dict({"run": {"objects": [{"path": "x", "scale": -1}]}})
+
+
+def test_shard_record_is_portable_and_found_on_another_machine(tmp_path):
+    """The record names set, path inside the set and hash; a copy of the set elsewhere (another
+    machine) is found through the configured set."""
+    import shutil
+
+    from mgg.objects.prepare import recorded_object
+
+    gso, _ = _gso_and_ycb(tmp_path)
+    src = find_object("Toy_Block", [{"path": str(gso), "format": "gso"}])
+    rec = prepare_object(src, fast_cfg(tmp_path)).record()
+    assert rec["source_file"] == "Toy_Block/meshes/model.obj" and rec["set_name"] == "gso"
+    assert not any(str(tmp_path) in str(v) for v in rec.values())
+    moved = tmp_path / "elsewhere" / "gso"
+    shutil.copytree(gso, moved)
+    shutil.rmtree(gso)
+    obj = recorded_object(rec, fast_cfg(tmp_path / "b"), [{"path": str(moved), "format": "gso"}])
+    assert obj.source_hash == rec["content_hash"] and Path(obj.source_path).is_relative_to(moved)
+    with pytest.raises(UnknownObject, match=r"names it 'gso/Toy_Block/meshes/model.obj'.*point run.objects"):
+        recorded_object(rec, fast_cfg(tmp_path / "b"), "builtin")
+
+
+def test_version_2_record_with_an_absolute_path_is_still_read(tmp_path):
+    from mgg.objects.prepare import recorded_object
+
+    mesh = write_mesh(tmp_path / "m" / "box.stl", _box(0.05, 0.05, 0.05))
+    rec = {"id": "box", "source_file": str(mesh), "scale": 1.0}
+    assert recorded_object(rec, fast_cfg(tmp_path), "builtin").source_path == str(mesh)
+
+
+def _scan_like(kind: str, faces: int = 20000, sigma: float = 0.0001, seed: int = 0) -> trimesh.Trimesh:
+    """A closed mesh of ``faces`` or more triangles with smooth normal noise of ``sigma`` [m]."""
+    rng = np.random.default_rng(seed)
+    if kind == "can":
+        m = trimesh.creation.cylinder(radius=0.034, height=0.1, sections=64)
+    else:  # a cup: 4 mm wall
+        prof = np.array([[0.0, 0.0], [0.04, 0.0], [0.04, 0.09], [0.036, 0.09], [0.036, 0.006], [0.0, 0.006]])
+        m = trimesh.creation.revolve(prof, sections=64)
+    while len(m.faces) < faces:
+        m = m.subdivide()
+    m = trimesh.Trimesh(m.vertices, m.faces, process=True)
+    return trimesh.Trimesh(m.vertices + m.vertex_normals * rng.normal(0, sigma, (len(m.vertices), 1)),
+                           m.faces, process=False)
+
+
+def test_near_convex_scan_is_one_hull_without_coacd(tmp_path, monkeypatch):
+    import mgg.objects.decompose as dec
+
+    def no_coacd(*a, **k):
+        raise AssertionError("CoACD must not run on a nearly convex mesh")
+
+    monkeypatch.setattr(dec, "_run_coacd", no_coacd)
+    monkeypatch.setattr(dec, "_coacd_within", no_coacd)
+    path = write_mesh(tmp_path / "can.stl", _scan_like("can"))
+    obj = prepare_object(ObjectSource("can", "can", path), fast_cfg(tmp_path))
+    assert len(obj.parts) == 1 and obj.decomposition["method"] == "convex_hull"
+    assert 0.95 <= obj.decomposition["volume_ratio"] < 0.995  # a scan: not exactly convex
+    hull = trimesh.Trimesh(obj.parts[0].vertices, obj.parts[0].faces)
+    assert abs(hull.volume - obj.volume) / obj.volume < 0.05
+
+
+def test_coacd_over_its_time_budget_warns_and_falls_back(caplog):
+    """A CPU budget CoACD cannot meet: a warning, the hull, and the fallback recorded; within
+    its budget, the parts (CoACD runs in a child process either way)."""
+    from mgg.objects.decompose import decompose
+
+    mug, _ = repair_mesh(load_mesh(find_object("mug")))
+    with caplog.at_level("WARNING"):
+        d = decompose(mug, time_budget=0.01)
+    assert d.params["fallback"] == "convex_hull (over the time budget)" and len(d.parts) == 1
+    assert "over its budget of 0.01 CPU s" in caplog.text
+    bracket, _ = repair_mesh(load_mesh(find_object("l_bracket")))
+    ok = decompose(bracket, time_budget=30)
+    assert "fallback" not in ok.params and len(ok.parts) == len(decompose(bracket).parts) > 1
+    assert 0 < ok.params["cpu_seconds"] < 30
+
+
+def test_run_plans_two_sources_and_an_id_file(tmp_path):
+    from click.testing import CliRunner
+
+    from mgg.cli.main import cli
+    from mgg.config import config_from_dict
+    from mgg.pipeline.plan import plan_run
+
+    gso, ycb = _gso_and_ycb(tmp_path)
+    ids = tmp_path / "ids.txt"
+    ids.write_text("# the paper's subset\nToy_Block\n003_cracker_box  # a box\n\n")
+    cfg = config_from_dict({"run": {"grippers": ["franka"], "object_ids_file": str(ids),
+                                    "objects": [{"path": str(gso), "format": "gso"},
+                                                {"path": str(ycb), "format": "ycb"}]}})
+    plan = plan_run(cfg)
+    assert plan.object_ids == ("003_cracker_box", "Toy_Block")
+    assert plan.pairs == (("franka", "003_cracker_box"), ("franka", "Toy_Block"))
+    # mgg run --objects: ids of the config's set are checked before anything runs
+    r = CliRunner().invoke(cli, ["run", "quick", "--objects", "mgu", "--out", str(tmp_path / "run")])
+    assert r.exit_code == 2 and "'mgu'" in r.output and "mug" in r.output
+    assert not (tmp_path / "run").exists()

@@ -41,7 +41,7 @@ def test_plain_h5py_reads_schema(tmp_path, shard_factory):
     """What the README tells a user to do with plain h5py works."""
     p = write_shard(tmp_path / "s.h5", shard_factory(stage="label"))
     with h5py.File(p, "r") as f:
-        assert f.attrs["schema_version"] == 2 and f.attrs["stage"] == "label"
+        assert f.attrs["schema_version"] == schema.SCHEMA_VERSION and f.attrs["stage"] == "label"
         assert isinstance(f.attrs["gripper"], str)
         names = f["grasps/joint_names"].asstr()[:]
         assert list(names) == ["finger_joint1", "finger_joint2"]

@@ -24,10 +24,17 @@ from mgg.cli.running import command_argv, execute, exit_if_failed
               help="Ray cluster address ('auto' on a cluster node, ray://HOST:10001 from outside); "
                    "empty starts a local Ray instance.")
 @click.option("--seed", type=int, default=None, help="Run seed (default: run.seed).")
+@click.option("--objects", "objects", default=None,
+              help="An object set ('builtin' or a folder: GSO, YCB, plain meshes) in place of "
+                   "run.objects, or comma-separated ids of the config's set.")
+@click.option("--object-ids-file", "ids_file", default=None,
+              type=click.Path(exists=True, dir_okay=False),
+              help="A file of object ids (one a line) to run: a subset (run.object_ids_file).")
 @click.option("--progress/--no-progress", default=None,
               help="Show the progress bar (default: when stderr is a terminal).")
 def run_cmd(config: str | None, config_opt: str | None, out: Path | None, jobs: int | None, executor: str | None,
-            address: str | None, seed: int | None, progress: bool | None) -> None:
+            address: str | None, seed: int | None, objects: str | None, ids_file: str | None,
+            progress: bool | None) -> None:
     """Run the whole pipeline for CONFIG (a TOML file or a name in configs/: quick, default).
 
     Writes every shard, manifest.json, config.toml, run.log and the stats into one folder.
@@ -44,7 +51,14 @@ def run_cmd(config: str | None, config_opt: str | None, out: Path | None, jobs: 
     config = config or config_opt or "quick"
     cfg = load_config(config)
     cfg = override(cfg, executor__jobs=jobs, executor__kind=executor, executor__address=address,
-                   run__seed=seed)
+                   run__seed=seed, run__object_ids_file=ids_file)
+    if objects:
+        from mgg.cli.running import split_names
+
+        if objects == "builtin" or Path(objects).expanduser().exists():
+            cfg = override(cfg, run__objects=objects, run__object_format="auto", run__object_ids=[])
+        else:
+            cfg = override(cfg, run__object_ids=list(split_names(objects)))
     if address and cfg.executor.kind != "ray":
         raise ConfigError(f"--address {address} is a Ray cluster address; add --executor ray")
     out = out if out is not None else Path(cfg.output.dir)

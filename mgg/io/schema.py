@@ -1,4 +1,4 @@
-"""The one definition of the shard layout (schema version 2; version 1 is still read).
+"""The one definition of the shard layout (schema version 3; versions 1 and 2 are still read).
 
 A shard is one HDF5 file per (stage, gripper, object)::
 
@@ -16,12 +16,20 @@ attributes read back as ``str``).
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
+from pathlib import Path
 
-SCHEMA_VERSION = 2
-SUPPORTED_VERSIONS = (1, 2)
+SCHEMA_VERSION = 3
+SUPPORTED_VERSIONS = (1, 2, 3)
 #: fields that joined the schema after version 1 (a version 1 shard lacks them)
 ADDED_IN = {"disturbance": 2, "robustness": 2}
+#: version 3: shards are portable. ``object/source_file`` is the mesh's path inside its object
+#: set (``object/set_name``), never an absolute path; with ``object/content_hash`` it names the
+#: mesh on any machine holding the set. Paths in root attributes (``generate_shard``,
+#: ``label_dir``) are relative to the run folder. Versions 1 and 2 recorded absolute paths:
+#: they are read the same way, their recorded file used while it exists.
+PORTABLE_SINCE = 3
 STAGES = ("generate", "label", "transfer")
 
 #: label outcome names, stored as strings in ``grasps/status``:
@@ -101,7 +109,8 @@ REQUIRED: dict[str, tuple[Field, ...]] = {
 
 #: units of the known entries of the object/ and gripper/ groups
 OBJECT_UNITS = {
-    "id": "", "name": "", "source_file": "", "content_hash": "sha256", "scale": "1",
+    "id": "", "name": "", "source_file": "path in the object set", "set_name": "",
+    "content_hash": "sha256", "scale": "1",
     "mass": "kg", "density": "kg/m^3", "friction": "1", "com": "m", "inertia": "kg m^2",
     "volume": "m^3", "extents": "m", "num_parts": "1", "decomposition": "JSON", "repairs": "",
 }
@@ -114,3 +123,10 @@ GRIPPER_UNITS = {
 def required(stage: str, version: int = SCHEMA_VERSION) -> tuple[Field, ...]:
     """The fields a shard of ``stage`` written with schema ``version`` must have."""
     return tuple(f for f in REQUIRED[stage] if ADDED_IN.get(f.name, 1) <= version)
+
+
+def portable_path(path: str | os.PathLike, run_dir: str | os.PathLike) -> str:
+    """``path`` as a shard attribute records it (version 3): relative to the run folder
+    ``run_dir`` (POSIX separators), so no path of the writing machine is stored."""
+    rel = os.path.relpath(os.path.abspath(path), os.path.abspath(run_dir))
+    return Path(rel).as_posix()

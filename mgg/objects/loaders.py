@@ -13,14 +13,15 @@ Layouts recognised in a folder (``fmt="auto"`` picks the first that matches):
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import re
 import unicodedata
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -61,6 +62,7 @@ class ObjectSource:
     category: str = ""
     set_name: str = ""
     scale: float = 1.0
+    relpath: str = ""  # the mesh's path inside its set folder (POSIX), what shards record
 
 
 def _slug(text: str) -> str:
@@ -70,14 +72,18 @@ def _slug(text: str) -> str:
     return s or "object"
 
 
-def list_objects(set_spec: str | Path = "builtin", fmt: str = "auto",
+def list_objects(set_spec: str | Path | Sequence[Any] = "builtin", fmt: str = "auto",
                  scale: float = 1.0) -> list[ObjectSource]:
     """The objects of a set, sorted by id.
 
-    ``set_spec``: "builtin" (the repository's ``objects/``), a folder, or one mesh file.
+    ``set_spec``: "builtin" (the repository's ``objects/``), a folder, or one mesh file; or a
+    list of sources, each with ``path``, ``format`` and ``scale`` (``mgg.config.ObjectSetConfig``
+    or a dict), whose objects keep their own sets' ids (an id in two sources is refused).
     ``fmt``: one of ``FORMATS``; "auto" detects YCB, GSO, an ``index.json`` set, or plain meshes.
     ``scale``: multiplies every mesh of the set at load (e.g. 0.001 for a set in millimetres).
     """
+    if isinstance(set_spec, (list, tuple)):
+        return _list_sources(set_spec, scale)
     if fmt not in FORMATS:
         raise ObjectSetError(set_spec, f"format {fmt!r} is unknown", ", ".join(FORMATS))
     if not (scale > 0 and np.isfinite(scale)):
@@ -92,11 +98,12 @@ def list_objects(set_spec: str | Path = "builtin", fmt: str = "auto",
     if root.is_file():
         if root.suffix.lower() not in MESH_SUFFIXES:
             raise ObjectSetError(root, "not a mesh file", "suffixes " + ", ".join(MESH_SUFFIXES))
-        return [ObjectSource(_slug(root.stem), root.stem, root.resolve(), "", root.parent.name, scale)]
+        return [ObjectSource(_slug(root.stem), root.stem, root.resolve(), "", root.parent.name, scale,
+                             root.name)]
     if fmt == "auto":
         fmt = detect_format(root)
     lister = {"builtin": _list_indexed, "folder": _list_folder, "gso": _list_gso, "ycb": _list_ycb}[fmt]
-    sources = lister(root.resolve(), scale)
+    sources = [_with_relpath(s, root.resolve()) for s in lister(root.resolve(), scale)]
     seen: dict[str, ObjectSource] = {}
     for s in sources:
         plain_name(s.id, "object id", where=str(root))
@@ -105,6 +112,38 @@ def list_objects(set_spec: str | Path = "builtin", fmt: str = "auto",
                                  f"{s.path}", "rename one of them")
         seen[s.id] = s
     return sorted(sources, key=lambda s: s.id)
+
+
+def _with_relpath(source: ObjectSource, root: Path) -> ObjectSource:
+    try:
+        rel = Path(source.path).relative_to(root).as_posix()
+    except ValueError:  # a listed file outside its folder (a symlink resolved elsewhere)
+        rel = Path(source.path).name
+    return dataclasses.replace(source, relpath=rel)
+
+
+def _source_fields(spec: Any, i: int) -> tuple[str, str, float]:
+    get = spec.get if isinstance(spec, dict) else lambda k, d=None: getattr(spec, k, d)
+    path = get("path") if not isinstance(spec, (str, Path)) else str(spec)
+    if not path:
+        raise ObjectSetError(f"source {i}", "has no path", "{ path = '...', format = 'gso', scale = 1.0 }")
+    return str(path), str(get("format", "auto") or "auto"), float(get("scale", 1.0) or 1.0)
+
+
+def _list_sources(specs: Sequence[Any], scale: float) -> list[ObjectSource]:
+    """The objects of several sources (run.objects as a list), each keeping its set's ids;
+    an id two sources give is refused, naming both files."""
+    if not specs:
+        raise ObjectSetError("run.objects", "is an empty list", "a list of { path, format, scale }")
+    seen: dict[str, ObjectSource] = {}
+    for i, spec in enumerate(specs):
+        path, fmt, own_scale = _source_fields(spec, i)
+        for s in list_objects(path, fmt, own_scale * scale):
+            if s.id in seen:
+                raise ObjectSetError(path, f"object id {s.id!r} is in two sources: {seen[s.id].path} "
+                                     f"and {s.path}", "keep one, or list the sources so that ids differ")
+            seen[s.id] = s
+    return sorted(seen.values(), key=lambda s: s.id)
 
 
 def detect_format(root: Path) -> str:
@@ -187,6 +226,18 @@ def _list_ycb(root: Path, scale: float) -> list[ObjectSource]:
         name = re.sub(r"^\d+[-_]", "", d.name).replace("_", " ")
         out.append(ObjectSource(_slug(d.name), name, mesh, "ycb", root.name, scale))
     return out
+
+
+def read_id_file(path: str | Path) -> tuple[str, ...]:
+    """Object ids from a text file: one a line; blank lines and ``#`` comments are skipped."""
+    p = Path(path).expanduser()
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise ObjectSetError(p, f"cannot read the object id list ({e})",
+                             "a text file of object ids, one a line") from None
+    ids = tuple(line.split("#", 1)[0].strip() for line in text.splitlines())
+    return tuple(dict.fromkeys(i for i in ids if i))
 
 
 def find_object(object_id: str, set_spec: str | Path = "builtin", fmt: str = "auto",

@@ -75,11 +75,15 @@ class PreparedObject:
     set_name: str = ""
     cache_key: str = ""
     timings: dict = field(default_factory=dict)
+    source_relpath: str = ""  # the mesh's path inside its set folder (what shards record)
 
     def record(self) -> dict[str, Any]:
         """The object's entries for a shard's ``object/`` group (see mgg.io.schema.OBJECT_UNITS)."""
         return {
-            "id": self.id, "name": self.name, "source_file": self.source_path,
+            # portable: the set's name, the path inside the set and the content hash name the
+            # mesh; no path of the machine that wrote the shard
+            "id": self.id, "name": self.name,
+            "source_file": self.source_relpath or (Path(self.source_path).name if self.source_path else ""),
             "content_hash": self.source_hash, "scale": float(self.scale), "mass": float(self.mass),
             "density": float(self.density), "friction": float(self.friction),
             "com": np.asarray(self.com, float), "inertia": np.asarray(self.inertia, float),
@@ -196,7 +200,8 @@ def _cached_decomposition(cache: ObjectCache | None, object_id: str, source_hash
     density or the distance field's settings does not decompose again."""
     params = {"threshold": cfg.coacd_threshold, "max_parts": cfg.coacd_max_parts,
               "face_budget": cfg.coacd_face_budget, "seed": cfg.coacd_seed,
-              "mcts_iterations": cfg.coacd_mcts_iterations}
+              "mcts_iterations": cfg.coacd_mcts_iterations, "convex_ratio": cfg.convex_ratio,
+              "time_budget": cfg.coacd_time_budget, "max_volume_error": cfg.coacd_max_volume_error}
     key = params_key(version=DECOMP_VERSION, content=source_hash, scale=float(scale),
                      max_extent=cfg.max_extent, **params)
     name = f"{object_id}.parts"
@@ -266,7 +271,8 @@ def prepare_object(source: ObjectSource, cfg: ObjectsConfig | None = None,
         mesh=mesh, parts=dec.parts, mass=mass, density=cfg.density, friction=cfg.friction, com=com,
         inertia=inertia, volume=volume, repairs=repairs, decomposition=dec.params,
         extents=np.asarray(mesh.extents, float), radius=radius, sdf=sdf, mass_source=mass_source,
-        category=source.category, set_name=source.set_name, cache_key=key, timings=timings)
+        category=source.category, set_name=source.set_name, cache_key=key, timings=timings,
+        source_relpath=source.relpath)
     if use_cache:
         _to_cache(cache, obj)
     log.info("prepared %s: %d parts, %.3f kg, %.1f s", source.id, len(dec.parts), mass, t3 - t0)
@@ -295,7 +301,8 @@ def _from_cache(source: ObjectSource, a: dict[str, np.ndarray], meta: dict, key:
     return PreparedObject(
         id=source.id, mesh=mesh, parts=_unpack_parts(a), com=a["com"], inertia=a["inertia"],
         extents=a["extents"], sdf=VoxelSDF.from_arrays(a), category=source.category,
-        set_name=source.set_name, cache_key=key, **{k: meta[k] for k in _META_FIELDS})
+        set_name=source.set_name, cache_key=key, source_relpath=source.relpath,
+        **{k: meta[k] for k in _META_FIELDS if k != "source_path"}, source_path=str(source.path))
 
 
 def prepare_set(sources: Iterable[ObjectSource], cfg: ObjectsConfig | None = None,
@@ -333,25 +340,35 @@ def recorded_object(object_record: dict[str, Any], cfg: ObjectsConfig,
     """The :class:`PreparedObject` a shard's ``object/`` group describes (prepared with
     ``cfg``, cached): label, transfer and show all simulate the object this way.
 
-    The mesh is found at the recorded ``source_file``; if it moved, the id is looked up in
-    the object set ``set_spec``. A mesh whose content hash differs from the record is used
-    with a warning (the labels would then not match the generate stage's object exactly).
+    Schema 3 records the mesh by its set (``set_name``), its path inside the set
+    (``source_file``, relative) and its content hash: the id is looked up in the object set
+    ``set_spec`` (the run's ``run.objects``, which may be a list of sources), so a shard copied
+    to another machine with the same set works there. Older shards recorded an absolute path:
+    that file is used while it exists. A mesh whose content hash differs from the record is
+    used with a warning (callers that must refuse it check the hash, see
+    ``mgg.pipeline.label.shard_object``).
     """
+    import dataclasses
+
     from mgg.errors import UnknownObject
     from mgg.objects.loaders import find_object
 
     oid = str(object_record.get("id", ""))
     path = Path(str(object_record.get("source_file", "")))
     scale = float(object_record.get("scale", 1.0))
-    if path.is_file():
+    if path.is_absolute() and path.is_file():
         source = ObjectSource(id=oid, name=str(object_record.get("name", oid)), path=path,
                               category=str(object_record.get("category", "")), scale=scale)
     else:
+        where = "the set" if not path.is_absolute() else "its recorded source file, gone,"
         try:
-            source = find_object(oid, set_spec, fmt, scale)
+            source = dataclasses.replace(find_object(oid, set_spec, fmt), scale=scale)
         except UnknownObject as e:
+            named = f"{object_record.get('set_name', '')}/{path.as_posix()}".lstrip("/")
             raise UnknownObject(oid, e.known, where=str(set_spec),
-                                hint=f"its recorded source file {str(path)!r} is gone") from None
+                                hint=f"the shard names it {named!r} in {where} (sha256 "
+                                     f"{str(object_record.get('content_hash', ''))[:12]}); point "
+                                     f"run.objects at your copy of that set (--config)") from None
     obj = prepare_object(source, cfg)
     want = object_record.get("content_hash")
     if want and obj.source_hash != want:

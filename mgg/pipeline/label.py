@@ -123,7 +123,7 @@ def label_pair(generate_shard_path: str | os.PathLike, cfg: Config, out_dir: str
     attrs = dict(gen.attrs)
     attrs.update(simulation_attrs(cfg))
     attrs.update({"label_runtime_s": float(wall), "label_jobs": int(res.jobs),
-                  "generate_shard": str(Path(generate_shard_path)), "friction": float(obj.friction)})
+                  "generate_shard": schema.portable_path(generate_shard_path, out_dir), "friction": float(obj.friction)})
     # the object as simulated (the label config's density and friction), not as generated
     record = dict(gen.object)
     record.update(obj.record())

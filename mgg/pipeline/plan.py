@@ -70,15 +70,18 @@ def _grid(grippers: Iterable[str], object_ids: Iterable[str]) -> tuple[tuple[str
 def plan_run(cfg: Config) -> RunPlan:
     """Every stage over ``cfg.run``'s grippers and objects (names resolved and checked)."""
     from mgg.grippers.registry import resolve_gripper_names
-    from mgg.objects.loaders import list_objects, select_objects
+    from mgg.objects.loaders import list_objects, read_id_file, select_objects
 
     grippers = resolve_gripper_names(cfg.run.grippers)
     if len(set(grippers)) != len(grippers):
         raise ConfigError(f"run.grippers = {list(grippers)} names a gripper twice")
     targets = resolve_gripper_names(cfg.transfer.targets) if cfg.transfer.targets else grippers
     sources = list_objects(cfg.run.objects, cfg.run.object_format, cfg.objects.scale)
-    if cfg.run.object_ids:
-        sources = select_objects(sources, cfg.run.object_ids, cfg.run.objects)
+    wanted = tuple(cfg.run.object_ids)
+    if cfg.run.object_ids_file:
+        wanted = tuple(dict.fromkeys(wanted + read_id_file(cfg.run.object_ids_file)))
+    if wanted:
+        sources = select_objects(sources, wanted, cfg.run.objects)
     if not sources:
         raise ObjectSetError(cfg.run.objects, "holds no objects", "a folder of meshes")
     sources = sorted(sources, key=lambda s: s.id)

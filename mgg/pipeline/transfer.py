@@ -24,6 +24,7 @@ import numpy as np
 from mgg.config import Config
 from mgg.errors import ShardError
 from mgg.grippers.registry import gripper_order
+from mgg.io import schema
 from mgg.io.shards import ShardData, is_complete, read_shard, shard_path, write_shard
 from mgg.seeding import derive_seed
 from mgg.transfer.palm import transfer_palm_poses
@@ -107,7 +108,7 @@ def transfer_pair(target_gripper: str, object_id: str, label_dir: str | os.PathL
         object=record, gripper_info=target.info(),
         seed=derive_seed(cfg.run.seed, "transfer", object_id, target.name),
         config=cfg.to_toml(), units=dict(EXTRA_UNITS),
-        attrs={"run_seed": int(cfg.run.seed), "label_dir": str(Path(label_dir)),
+        attrs={"run_seed": int(cfg.run.seed), "label_dir": schema.portable_path(label_dir, out_dir),
                "sources": ",".join(s.source_gripper for s in sources),
                "source_counts": ",".join(str(len(s)) for s in sources),
                "runtime": float(time.perf_counter() - t0), **simulation_attrs(cfg)})

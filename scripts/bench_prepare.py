@@ -1,0 +1,184 @@
+"""Object preparation on scanned-like meshes: CPU seconds, convex parts and volume error.
+
+Real scans (Google Scanned Objects, YCB) are closed meshes of tens of thousands of triangles
+with sub-millimetre surface noise. This script makes four of that kind (seeded, so every run
+sees the same meshes): two nearly convex (a soup can with a recessed lid, a foam brick) and two
+concave (a mug with a handle, a drill: a body and a grip at an angle), each around 30k faces with
+0.1 mm of smooth normal noise (GSO and YCB scans are smoothed reconstructions). Each is prepared from scratch (no cache) with the given settings, and
+the script prints, per mesh, its faces, the mesh-to-hull volume ratio, the CPU seconds of the
+whole preparation (this process and its children: CoACD may run in a child), the convex parts,
+and the parts' volume against the mesh's (sum of the parts, overlaps counted twice).
+
+    python scripts/bench_prepare.py                      # the config's settings (default.toml)
+    python scripts/bench_prepare.py --convex-ratio 0.995 # the old rule: CoACD unless within 0.5 %
+    python scripts/bench_prepare.py --ratios             # hull ratios of the built-in set too
+
+Targets: near-convex <= 5 CPU-s and <= 2 parts; concave <= 60 CPU-s; volume within 5 %.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import resource
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+
+def _cpu() -> float:
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def _revolve(profile: np.ndarray, sections: int):
+    import trimesh
+
+    return trimesh.creation.revolve(profile, sections=sections)
+
+
+def _noisy(mesh, rng: np.random.Generator, sigma: float, target_faces: int):
+    """Subdivide to at least ``target_faces`` and push every vertex along its normal by a
+    smooth random field of standard deviation ``sigma`` [m] (a scan's bumps span a few
+    millimetres: white noise smoothed over the mesh's neighbours, then rescaled)."""
+    import trimesh
+
+    m = mesh
+    while len(m.faces) < target_faces:
+        m = m.subdivide()
+    m = trimesh.Trimesh(m.vertices, m.faces, process=True)
+    noise = rng.normal(0.0, 1.0, size=len(m.vertices))
+    adj = m.vertex_adjacency_graph
+    neighbours = [list(adj.neighbors(i)) for i in range(len(m.vertices))]
+    for _ in range(3):
+        noise = np.array([0.5 * noise[i] + 0.5 * noise[nb].mean() if nb else noise[i]
+                          for i, nb in enumerate(neighbours)])
+    noise *= sigma / noise.std()
+    v = m.vertices + m.vertex_normals * noise[:, None]
+    return trimesh.Trimesh(v, m.faces, process=False)
+
+
+def soup_can(rng):
+    """A 68 x 102 mm can: lid recessed 3 mm inside a 1.5 mm rim, beads on the side."""
+    z = np.linspace(0.002, 0.1005, 120)
+    r = 0.034 - 0.0006 * (np.sin(z / 0.102 * 2 * np.pi * 8) > 0.7)
+    prof = np.vstack([[0.0, 0.0], [0.031, 0.0], [0.033, 0.001], np.column_stack([r, z]),
+                      [0.0325, 0.102], [0.031, 0.099], [0.0, 0.099]])
+    return _noisy(_revolve(prof, 160), rng, SIGMA, 30000)
+
+
+def foam_brick(rng):
+    """A 50 x 75 x 50 mm brick with 4 mm rounded edges."""
+    import trimesh
+
+    core = np.array([0.021, 0.0335, 0.021])  # half extents of the flat faces
+    sphere = trimesh.creation.icosphere(subdivisions=6)  # 81,920 faces, unit radius
+    # each point of the sphere moved out to the rounded box: the core's corner plus 4 mm along it
+    v = np.sign(sphere.vertices) * core + 0.004 * sphere.vertices
+    return _noisy(trimesh.Trimesh(v, sphere.faces, process=True), rng, SIGMA, 30000)
+
+
+def mug(rng):
+    """A mug 80 mm across, 95 mm tall, 4 mm wall, with a ring handle."""
+    import trimesh
+
+    outer = [[0.0, 0.0], [0.04, 0.0], [0.04, 0.095], [0.036, 0.095], [0.036, 0.006], [0.0, 0.006]]
+    cup = _revolve(np.array(outer), 96)
+    handle = trimesh.creation.torus(major_radius=0.025, minor_radius=0.006, major_sections=48,
+                                    minor_sections=16)
+    handle.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))
+    handle.apply_translation([0.052, 0.0, 0.05])
+    m = trimesh.boolean.union([cup, handle], engine="manifold")
+    return _noisy(m, rng, SIGMA, 30000)
+
+
+def drill(rng):
+    """A drill-like shape: a 180 mm body (50 mm across) and a 110 mm grip at 105 degrees."""
+    import trimesh
+
+    body = trimesh.creation.cylinder(radius=0.025, height=0.18, sections=64)
+    body.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]))
+    grip = trimesh.creation.box(extents=(0.04, 0.03, 0.11))
+    grip.apply_transform(trimesh.transformations.rotation_matrix(np.radians(15), [0, 1, 0]))
+    grip.apply_translation([0.02, 0.0, -0.07])
+    battery = trimesh.creation.box(extents=(0.08, 0.06, 0.03))
+    battery.apply_translation([0.035, 0.0, -0.135])
+    m = trimesh.boolean.union([body, grip, battery], engine="manifold")
+    return _noisy(m, rng, SIGMA, 30000)
+
+
+SIGMA = 0.0001  # [m] the scans' surface noise
+MESHES = {"soup_can": ("near-convex", soup_can), "foam_brick": ("near-convex", foam_brick),
+          "mug": ("concave", mug), "drill": ("concave", drill)}
+
+
+def _parts_volume(parts) -> float:
+    import trimesh
+
+    return float(sum(trimesh.Trimesh(p.vertices, p.faces).volume for p in parts))
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--config", default="default", help="config whose [objects] settings to use")
+    ap.add_argument("--convex-ratio", type=float, default=None, help="objects.convex_ratio to use")
+    ap.add_argument("--budget", type=float, default=None, help="objects.coacd_time_budget [CPU s]")
+    ap.add_argument("--max-volume-error", type=float, default=None,
+                    help="objects.coacd_max_volume_error (refine parts this much larger than the mesh)")
+    ap.add_argument("--only", default="", help="comma-separated mesh names")
+    ap.add_argument("--ratios", action="store_true", help="also print the built-in set's hull ratios")
+    args = ap.parse_args(argv)
+
+    from mgg.config import load_config, override
+    from mgg.objects.loaders import ObjectSource, list_objects, load_mesh
+    from mgg.objects.prepare import prepare_object, repair_mesh
+
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = override(load_config(args.config), objects__cache_dir=tmp,
+                       objects__convex_ratio=args.convex_ratio, objects__coacd_time_budget=args.budget,
+                       objects__coacd_max_volume_error=args.max_volume_error)
+        oc = cfg.objects
+        print(f"objects: convex_ratio {oc.convex_ratio}, CoACD threshold {oc.coacd_threshold}, max parts "
+              f"{oc.coacd_max_parts}, face budget {oc.coacd_face_budget}, mcts iterations "
+              f"{oc.coacd_mcts_iterations}, time budget {oc.coacd_time_budget} CPU s, refine above "
+              f"{oc.coacd_max_volume_error:.0%} volume error")
+        if args.ratios:
+            for s in list_objects("builtin"):
+                m, _ = repair_mesh(load_mesh(s))
+                print(f"  built-in {s.id:<12} hull ratio {m.volume / m.convex_hull.volume:.4f}")
+        rng = np.random.default_rng(0)
+        names = [n for n in MESHES if not args.only or n in args.only.split(",")]
+        print(f"{'mesh':<11} {'kind':<11} {'faces':>6} {'ratio':>6} {'CPU s':>7} {'parts':>5} "
+              f"{'vol err %':>9}  method  target")
+        for name in MESHES:
+            kind, make = MESHES[name]
+            mesh = make(rng)  # every mesh is made, so each keeps its seed whatever --only says
+            if name not in names:
+                continue
+            path = Path(tmp) / f"{name}.stl"
+            mesh.export(path)
+            source = ObjectSource(name, name, path)
+            ratio = float(mesh.volume / mesh.convex_hull.volume)
+            t0 = _cpu()
+            obj = prepare_object(source, dataclasses.replace(oc), use_cache=False)
+            cpu = _cpu() - t0
+            err = 100.0 * (_parts_volume(obj.parts) - obj.volume) / obj.volume
+            if kind == "near-convex":
+                ok = cpu <= 5.0 and len(obj.parts) <= 2 and abs(err) <= 5.0
+                target = "<= 5 CPU-s, <= 2 parts, 5 %"
+            else:
+                ok = cpu <= 60.0 and abs(err) <= 5.0
+                target = "<= 60 CPU-s, 5 %"
+            method = obj.decomposition.get("method", "?") + (
+                f" ({obj.decomposition['fallback']})" if "fallback" in obj.decomposition else "")
+            print(f"{name:<11} {kind:<11} {len(mesh.faces):>6} {ratio:>6.3f} {cpu:>7.1f} {len(obj.parts):>5} "
+                  f"{err:>9.1f}  {method}  {target}: {'met' if ok else 'MISSED'}")
+            sys.stdout.flush()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
