@@ -373,6 +373,8 @@ def _toml_value(v: Any) -> str:
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(v, list):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):  # an inline table
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
     raise TypeError(f"cannot write {v!r} as TOML")
 
 
@@ -384,8 +386,6 @@ def _coerce(section: str, key: str, value: Any, tp: Any) -> Any:
         allowed = typing.get_args(tp)
         if value not in allowed or type(value) is not type(allowed[0]) and not (
                 isinstance(value, int) and isinstance(allowed[0], int)):
-    if isinstance(v, dict):  # an inline table
-        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
             raise NotAllowed(where, value, allowed)
         return value
     if origin is tuple:

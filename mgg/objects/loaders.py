@@ -34,9 +34,9 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
-MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb", ".gltf")
 #: [m] shortest longest side of an object: smaller is no graspable object (a mesh in the wrong units)
 MIN_EXTENT = 0.002
+MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb", ".gltf")
 FORMATS = ("auto", "builtin", "folder", "gso", "ycb")
 _YCB_FILES = ("google_16k/textured.obj", "google_16k/nontextured.ply", "google_16k/nontextured.stl")
 
@@ -291,8 +291,8 @@ def load_mesh(source: ObjectSource, max_extent: float = 2.0) -> trimesh.Trimesh:
                         f"set the set's scale, e.g. --scale 0.001 or objects.scale = 0.001)")
     if longest <= 0:
         raise MeshError(f"object {source.id!r}: {path.name} has zero size")
-    return mesh
     if longest < MIN_EXTENT:
         raise MeshError(f"object {source.id!r}: {path.name} is {longest:g} m long, under "
                         f"{MIN_EXTENT * 1e3:g} mm: too small for any gripper (and weightless); meshes "
                         "must be in metres (another unit? set the set's scale, e.g. --scale 1000)")
+    return mesh
