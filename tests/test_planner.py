@@ -178,6 +178,30 @@ def test_epsilon_of_force_closure_and_of_its_absence():
     assert grasp_epsilon(pads, nrm, np.zeros(3), a, mu=1.0) > eps_pads
 
 
+def test_lp_force_closure_agrees_with_the_hull():
+    from mgg.planner.quality import LP_BATCH, epsilon_l1, force_closure
+
+    rng = np.random.default_rng(7)
+    sets = []
+    for i in range(2 * LP_BATCH + 5):  # more than one batch
+        w = rng.normal(size=(int(rng.integers(8, 40)), 6))
+        if i % 3 == 0:
+            w[:, 0] = np.abs(w[:, 0]) + 0.01  # all on one side of a hyperplane: no closure
+        sets.append(w)
+    sets.append(np.zeros((10, 6)))  # rank-deficient
+    sets.append(rng.normal(size=(5, 6)))  # too few to enclose the origin
+    flat = rng.normal(size=(12, 6))
+    flat[:, 5] = 1.0  # on an affine hyperplane that misses the origin (the LP alone is infeasible)
+    sets.append(flat)
+    lp = force_closure(sets)
+    hull = np.array([epsilon_l1(w) > 0 for w in sets])
+    assert np.array_equal(lp, hull)
+    assert 0 < lp.sum() < len(sets)
+    # joggled hulls give the same epsilon as exact merging, to round-off
+    for w in (w for w, c in zip(sets, lp, strict=True) if c):
+        assert np.isclose(epsilon_l1(w, joggle=True), epsilon_l1(w), rtol=1e-6, atol=1e-9)
+
+
 def _patch(centre, u, v, h=0.008):
     """Four contacts of a square patch (2h wide) around centre, spanned by unit vectors u, v."""
     c, u, v = (np.asarray(x, float) for x in (centre, u, v))
@@ -431,6 +455,56 @@ def test_barrett_cube_candidates_reach_force_closure(cube):
     d, g = cube.sdf.query(pts[touch])
     assert np.abs(d).max() < 0.001
     assert np.all(np.einsum("ij,ij->i", nrm[touch], g) < -0.5)  # edges: the field rounds them
+
+
+def test_two_finger_starts_straddle_surface_pairs(cube):
+    from mgg.grippers.registry import get_gripper
+    from mgg.planner.planner import GraspPlanner
+    from mgg.planner.search import sample_surface
+
+    planner = GraspPlanner(get_gripper("franka"), cube, Config().planner)
+    axis, width, mid = planner._jaw
+    assert np.isclose(np.linalg.norm(axis), 1.0) and 0.07 < width < 0.09
+    rng = np.random.default_rng(3)
+    pts, nrm = sample_surface(planner.vertices, planner.faces, 64, rng)
+    idx, T = planner._pair_poses(pts, nrm, rng)
+    assert len(idx) > 50  # the 5 cm cube fits in the 8 cm opening from every face
+    x = planner.space.encode(T, planner.q_open[planner._driven_idx])
+    fk = planner.forward(planner.space.base_T(x), planner.space.driven(x))
+    cp, _ = planner.kin.contacts(fk)
+    d = planner.sdf_distance(cp.reshape(-1, 3)).reshape(cp.shape[:2])
+    fa, fb = planner._fingers
+    # both pads stand off the cube by the same amount, (opening - 5 cm) / 2
+    assert np.allclose(d[:, fa].mean(axis=1), d[:, fb].mean(axis=1), atol=0.002)
+    assert np.allclose(d[:, fa].mean(axis=1), (width - 0.05) / 2, atol=0.003)
+    # the closing axis is the face normal
+    closing = T[:, :3, :3] @ axis
+    assert np.allclose(np.abs(np.einsum("ij,ij->i", closing, nrm[idx])), 1.0, atol=1e-6)
+
+
+def test_closing_with_a_cheap_sweep_ends_exactly_legal(cube):
+    """The closing increments may use a test that misses penetration (here: none at all); the
+    exact test where the sweep stopped and the bisection still end collision-free."""
+    from mgg.grippers.registry import get_gripper
+    from mgg.planner.autograsp import autograsp
+    from mgg.planner.planner import AUTOGRASP_MARGIN, GraspPlanner
+
+    cfg = Config().planner
+    planner = GraspPlanner(get_gripper("barrett"), cube, cfg)
+    x0 = planner.initial_states(64, np.random.default_rng(4))
+    base, q0 = planner.space.base_T(x0), planner.space.driven(x0)
+    margin = AUTOGRASP_MARGIN * cfg.collision_margin
+    args = (planner.kin, planner.exact_penetration, base, q0, planner.q_close, margin)
+    q_exact, hit_exact = autograsp(*args, steps=10, dependence=planner.dependence)
+    q_blind, hit_blind = autograsp(*args, steps=10, dependence=planner.dependence,
+                                   sweep=lambda gT, mask: np.zeros(gT.shape[:2]))
+    q_sdf, _ = autograsp(*args, steps=10, dependence=planner.dependence, sweep=planner.sweep_penetration)
+    for q in (q_exact, q_blind, q_sdf):
+        pen = planner.exact_penetration(planner.kin.geom_T(planner.forward(base, q)))
+        assert pen.max() <= margin + 1e-12
+    assert hit_exact.any() and hit_blind.any()
+    # the distance-field sweep stops where the exact one does, nearly always
+    assert np.mean(np.abs(q_sdf - q_exact).max(axis=1) < 0.05) > 0.8
 
 
 def test_kept_franka_candidates_touch_with_both_pads(franka_shard):

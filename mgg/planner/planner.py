@@ -129,13 +129,19 @@ class GraspPlanner:
     # -------------------------------------------------------------------- energy, legality
 
     def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Energy (B,) and legality (B,) of search states x (B, V) (distance-field test)."""
+        """Energy (B,) and legality (B,) of search states x (B, V) (distance-field test).
+
+        The energy of an illegal state is never used (the annealer takes legal neighbours
+        only), so it is computed for the legal ones alone; the others get +inf."""
         fk = self.forward(self.space.base_T(x), self.space.driven(x))
-        pts, nrm = self.kin.contacts(fk)
-        e = self.energy(pts, nrm, self.sdf_query)
         pen = sdf_penetration(self.coarse, self.kin.geom_T(fk), self.sdf_distance,
                               bound=(self.parts.center, self.parts.radius))
-        return e.total, is_legal(pen, self.cfg.collision_margin)
+        legal = is_legal(pen, self.cfg.collision_margin)
+        total = np.full(len(legal), np.inf)
+        if legal.any():
+            pts, nrm = self.kin.contacts(fk)
+            total[legal] = self.energy(pts[legal], nrm[legal], self.sdf_query).total
+        return total, legal
 
     def exact_penetration(self, geom_T: np.ndarray, geom_mask: np.ndarray | None = None) -> np.ndarray:
         """(B, G) penetration [m] into the convex parts, both ways."""
