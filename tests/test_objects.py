@@ -521,9 +521,10 @@ def test_bad_source_lists_are_refused(tmp_path):
         config_from_dict({"run": {"objects": [{"path": "x", "scale": -1}]}})
 
 
-def test_shard_record_is_portable_and_found_on_another_machine(tmp_path):
+def test_shard_record_is_portable_and_found_on_another_machine(tmp_path, monkeypatch):
     """The record names set, path inside the set and hash; a copy of the set elsewhere (another
     machine) is found through the configured set."""
+    import os
     import shutil
 
     from mgg.objects.prepare import recorded_object
@@ -538,8 +539,11 @@ def test_shard_record_is_portable_and_found_on_another_machine(tmp_path):
     shutil.rmtree(gso)
     obj = recorded_object(rec, fast_cfg(tmp_path / "b"), [{"path": str(moved), "format": "gso"}])
     assert obj.source_hash == rec["content_hash"] and Path(obj.source_path).is_relative_to(moved)
-    with pytest.raises(UnknownObject, match=r"names it 'gso/Toy_Block/meshes/model.obj'.*point run.objects"):
+    with pytest.raises(UnknownObject, match=r"names it 'gso/Toy_Block/meshes/model.obj'.*MGG_OBJECT_SETS"):
         recorded_object(rec, fast_cfg(tmp_path / "b"), "builtin")
+    # or the machine lists where its sets are
+    monkeypatch.setenv("MGG_OBJECT_SETS", str(tmp_path / "nowhere") + os.pathsep + str(moved.parent))
+    assert recorded_object(rec, fast_cfg(tmp_path / "b"), "builtin").source_hash == rec["content_hash"]
 
 
 def test_version_2_record_with_an_absolute_path_is_still_read(tmp_path):
@@ -616,4 +620,11 @@ def test_run_plans_two_sources_and_an_id_file(tmp_path):
     # mgg run --objects: ids of the config's set are checked before anything runs
     r = CliRunner().invoke(cli, ["run", "quick", "--objects", "mgu", "--out", str(tmp_path / "run")])
     assert r.exit_code == 2 and "'mgu'" in r.output and "mug" in r.output
+    assert not (tmp_path / "run").exists()
+    # two sets on the command line: a misspelt id of the list is answered with their ids
+    bad = tmp_path / "bad.txt"
+    bad.write_text("Toy_Blok\n")
+    r = CliRunner().invoke(cli, ["run", "quick", "--objects", str(gso), "--objects", str(ycb),
+                                 "--object-ids-file", str(bad), "--out", str(tmp_path / "run")])
+    assert r.exit_code == 2 and "'Toy_Blok'" in r.output and "Toy_Block" in r.output, r.output
     assert not (tmp_path / "run").exists()

@@ -24,16 +24,17 @@ from mgg.cli.running import command_argv, execute, exit_if_failed
               help="Ray cluster address ('auto' on a cluster node, ray://HOST:10001 from outside); "
                    "empty starts a local Ray instance.")
 @click.option("--seed", type=int, default=None, help="Run seed (default: run.seed).")
-@click.option("--objects", "objects", default=None,
-              help="An object set ('builtin' or a folder: GSO, YCB, plain meshes) in place of "
-                   "run.objects, or comma-separated ids of the config's set.")
+@click.option("--objects", "objects", multiple=True,
+              help="An object set ('builtin' or a folder: GSO, YCB, plain meshes, layout detected) "
+                   "in place of run.objects; repeat it for several sets in one run. Or comma-"
+                   "separated ids of the config's set.")
 @click.option("--object-ids-file", "ids_file", default=None,
               type=click.Path(exists=True, dir_okay=False),
               help="A file of object ids (one a line) to run: a subset (run.object_ids_file).")
 @click.option("--progress/--no-progress", default=None,
               help="Show the progress bar (default: when stderr is a terminal).")
 def run_cmd(config: str | None, config_opt: str | None, out: Path | None, jobs: int | None, executor: str | None,
-            address: str | None, seed: int | None, objects: str | None, ids_file: str | None,
+            address: str | None, seed: int | None, objects: tuple[str, ...], ids_file: str | None,
             progress: bool | None) -> None:
     """Run the whole pipeline for CONFIG (a TOML file or a name in configs/: quick, default).
 
@@ -55,10 +56,15 @@ def run_cmd(config: str | None, config_opt: str | None, out: Path | None, jobs: 
     if objects:
         from mgg.cli.running import split_names
 
-        if objects == "builtin" or Path(objects).expanduser().exists():
-            cfg = override(cfg, run__objects=objects, run__object_format="auto", run__object_ids=[])
+        sets = [o for o in objects if o == "builtin" or Path(o).expanduser().exists()]
+        if sets and len(sets) < len(objects):
+            raise ConfigError(f"--objects {' '.join(o for o in objects if o not in sets)!r}: not a "
+                              f"folder; give object sets (folders) or ids of the config's set, not both")
+        if sets:
+            value = sets[0] if len(sets) == 1 else [{"path": o} for o in sets]
+            cfg = override(cfg, run__objects=value, run__object_format="auto", run__object_ids=[])
         else:
-            cfg = override(cfg, run__object_ids=list(split_names(objects)))
+            cfg = override(cfg, run__object_ids=[i for o in objects for i in split_names(o)])
     if address and cfg.executor.kind != "ray":
         raise ConfigError(f"--address {address} is a Ray cluster address; add --executor ray")
     out = out if out is not None else Path(cfg.output.dir)

@@ -335,6 +335,34 @@ def prepare_set(sources: Iterable[ObjectSource], cfg: ObjectsConfig | None = Non
     return done, failed
 
 
+#: folders of object sets on this machine (``os.pathsep``-separated): a set a shard names is
+#: looked for here by its name (an entry of that name, or a folder of that name in an entry)
+SETS_ENV = "MGG_OBJECT_SETS"
+
+
+def local_sets(set_name: str) -> list[Path]:
+    """The folders in ``$MGG_OBJECT_SETS`` that hold the set named ``set_name``."""
+    import os
+
+    out: list[Path] = []
+    for entry in os.environ.get(SETS_ENV, "").split(os.pathsep):
+        if not entry or not set_name:
+            continue
+        p = Path(entry).expanduser()
+        out += [c for c in (p, p / set_name) if c.name == set_name and c.is_dir() and c not in out]
+    return out
+
+
+def _find_in(object_id: str, root: Path) -> ObjectSource | None:
+    from mgg.errors import UnknownObject
+    from mgg.objects.loaders import find_object
+
+    try:
+        return find_object(object_id, root)
+    except UnknownObject:
+        return None
+
+
 def recorded_object(object_record: dict[str, Any], cfg: ObjectsConfig,
                     set_spec: str | Path = "builtin", fmt: str = "auto") -> PreparedObject:
     """The :class:`PreparedObject` a shard's ``object/`` group describes (prepared with
@@ -361,14 +389,19 @@ def recorded_object(object_record: dict[str, Any], cfg: ObjectsConfig,
                               category=str(object_record.get("category", "")), scale=scale)
     else:
         where = "the set" if not path.is_absolute() else "its recorded source file, gone,"
+        set_name = str(object_record.get("set_name", ""))
         try:
-            source = dataclasses.replace(find_object(oid, set_spec, fmt), scale=scale)
+            found = find_object(oid, set_spec, fmt)
         except UnknownObject as e:
-            named = f"{object_record.get('set_name', '')}/{path.as_posix()}".lstrip("/")
-            raise UnknownObject(oid, e.known, where=str(set_spec),
-                                hint=f"the shard names it {named!r} in {where} (sha256 "
-                                     f"{str(object_record.get('content_hash', ''))[:12]}); point "
-                                     f"run.objects at your copy of that set (--config)") from None
+            found = next((s for s in (_find_in(oid, root) for root in local_sets(set_name)) if s), None)
+            if found is None:
+                named = f"{set_name}/{path.as_posix()}".lstrip("/")
+                raise UnknownObject(oid, e.known, where=str(set_spec),
+                                    hint=f"the shard names it {named!r} in {where} (sha256 "
+                                         f"{str(object_record.get('content_hash', ''))[:12]}); point "
+                                         f"run.objects at your copy of that set, or list its folder "
+                                         f"in ${SETS_ENV}") from None
+        source = dataclasses.replace(found, scale=scale)
     obj = prepare_object(source, cfg)
     want = object_record.get("content_hash")
     if want and obj.source_hash != want:
