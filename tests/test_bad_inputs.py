@@ -114,6 +114,7 @@ def _inputs(w: Path, gen: Path, lab: Path) -> None:
 
     index_set("trav_set", {"objects": [{"id": "../../../escaped", "file": "cube.obj"}]})
     index_set("dot_set", {"objects": [{"id": ".hidden", "file": "cube.obj"}]})
+    index_set("slash_set", {"objects": [{"id": "a/b", "file": "cube.obj"}]})
     index_set("noobjects_set", {"name": "x"})
     index_set("notjson_set", "{not json")
     index_set("outside_set", {"objects": [{"id": "cube", "file": "../afile"}]})
@@ -255,6 +256,15 @@ CASES = [
     ("other-config-in-folder", ["generate", "--grippers", "franka", "--objects", "{w}/cube_set",
                                 "--num", "3", "--out", "{w}/gen"], "another configuration", ""),
     ("unknown-command", ["generat"], "No such command 'generat'", ""),
+    ("cli-gripper-traversal", ["generate", "--grippers", "../franka", "--objects", "cube_5cm",
+                               "--out", "{w}/new"], "unknown gripper '../franka'", ""),
+    ("cli-object-traversal", ["generate", "--grippers", "franka", "--objects", "../cube_5cm",
+                              "--out", "{w}/new"], "unknown object '../cube_5cm'", ""),
+    ("cli-target-traversal", ["transfer", "{w}/lab", "--targets", "../../x", "--out", "{w}/new"],
+     "unknown gripper '../../x'", ""),
+    ("run-seed-negative", ["run", "quick", "--seed", "-1", "--out", "{w}/new"],
+     "run.seed = -1 is out of range", ""),
+    ("index-id-with-slash", ["objects", "list", "{w}/slash_set"], "contains a path separator", ""),
     ("generate-read-only", ["generate", "--grippers", "franka", "--objects", "{w}/cube_set", "--num",
                             "2", "--out", "{w}/ro/run"], "Read-only file system", "ro"),
     ("label-read-only", ["label", "{w}/gen", "--out", "{w}/ro/run"], "Read-only file system", "ro"),

@@ -108,11 +108,15 @@ def transfer_cmd(label_dir: Path, out: Path | None, targets: str | None, object_
 
 def _refuse_nothing_to_transfer(shards: dict, object_ids, cfg, label_dir: Path) -> None:
     """MggError, before anything is written, when no selected label grasp is a success."""
-    from mgg.transfer.sampling import sample_label_shard
+    from mgg.io.shards import read_shard
+    from mgg.transfer.sampling import successful_mask
 
     wanted = set(object_ids)
-    if any(sample_label_shard(p, cfg).num_successful for (_, o), p in shards.items() if o in wanted):
-        return
+    for (_, o), p in shards.items():
+        d = read_shard(p, fields=["fall_time", "status"]) if o in wanted else None
+        if d is not None and successful_mask(d.grasps["fall_time"], d.grasps["status"],
+                                             cfg.transfer.min_fall_time).any():
+            return
     raise MggError(f"{label_dir}: no labelled grasp of {', '.join(sorted(wanted))} held for "
                    f"transfer.min_fall_time = {cfg.transfer.min_fall_time:g} s, so there is nothing "
                    "to transfer; label more candidates (mgg generate --num) or lower --min-fall-time")
