@@ -628,3 +628,18 @@ def test_run_plans_two_sources_and_an_id_file(tmp_path):
                                  "--object-ids-file", str(bad), "--out", str(tmp_path / "run")])
     assert r.exit_code == 2 and "'Toy_Blok'" in r.output and "Toy_Block" in r.output, r.output
     assert not (tmp_path / "run").exists()
+
+
+def test_a_folder_of_sets_and_of_links_to_them(tmp_path):
+    """A folder holding a GSO and a YCB folder (or links to them) lists each set with its own
+    ids, not as plain meshes named by their paths."""
+    gso, ycb = _gso_and_ycb(tmp_path)
+    want = ["003_cracker_box", "010_potted_meat_can", "Can_Thing", "Toy_Block"]
+    assert [s.id for s in list_objects(tmp_path / "data")] == want
+    links = tmp_path / "links"
+    links.mkdir()
+    (links / "gso").symlink_to(gso, target_is_directory=True)
+    (links / "ycb").symlink_to(ycb, target_is_directory=True)
+    listed = list_objects(links)
+    assert [s.id for s in listed] == want
+    assert {s.set_name for s in listed} == {"gso", "ycb"}

@@ -102,6 +102,9 @@ def list_objects(set_spec: str | Path | Sequence[Any] = "builtin", fmt: str = "a
                              root.name)]
     if fmt == "auto":
         fmt = detect_format(root)
+        sets = _set_folders(root) if fmt == "folder" else []
+        if sets:  # a folder of sets (say gso/ and ycb/, or links to them): each keeps its ids
+            return _list_sources([{"path": str(d)} for d in sets], scale)
     lister = {"builtin": _list_indexed, "folder": _list_folder, "gso": _list_gso, "ycb": _list_ycb}[fmt]
     sources = [_with_relpath(s, root.resolve()) for s in lister(root.resolve(), scale)]
     seen: dict[str, ObjectSource] = {}
@@ -156,6 +159,17 @@ def detect_format(root: Path) -> str:
     if any((d / "meshes" / "model.obj").is_file() for d in subs):
         return "gso"
     return "folder"
+
+
+def _set_folders(root: Path) -> list[Path]:
+    """The sub-folders of ``root`` (links followed) if each is a set of its own (GSO, YCB or an
+    indexed set) and ``root`` holds no mesh file itself; else none (a plain folder)."""
+    if any(p.is_file() and p.suffix.lower() in MESH_SUFFIXES for p in root.iterdir()):
+        return []
+    subs = sorted(d for d in root.iterdir() if d.is_dir() and not d.name.startswith("."))
+    if not subs or any(detect_format(d) == "folder" for d in subs):
+        return []
+    return subs
 
 
 def _list_indexed(root: Path, scale: float) -> list[ObjectSource]:
