@@ -30,14 +30,18 @@ class ConfigValueError(ConfigError):
         super().__init__(f"{key} = {value!r} {problem}{tail}")
 
 
+def _number(x: float) -> str:
+    return str(x) if isinstance(x, int) else f"{x:g}"
+
+
 class OutOfRange(ConfigValueError):
     """A number outside its interval: ``lo``/``hi`` (None = unbounded), ``lo_open`` excludes ``lo``."""
 
     def __init__(self, key: str, value: float, lo: float | None = None, hi: float | None = None,
                  lo_open: bool = False) -> None:
         self.lo, self.hi = lo, hi
-        lo_s = "-inf" if lo is None else f"{lo:g}"
-        hi_s = "inf" if hi is None else f"{hi:g}"
+        lo_s = "-inf" if lo is None else _number(lo)
+        hi_s = "inf" if hi is None else _number(hi)
         super().__init__(key, value, "is out of range", f"{'(' if lo_open else '['}{lo_s}, {hi_s}]")
 
 
