@@ -258,17 +258,28 @@ def _read_value(ds) -> Any:
 
 def shard_config(path: str | os.PathLike) -> Config:
     """The configuration a shard was made with (its ``config`` attribute, TOML), validated;
-    :class:`ShardError` naming the file if it has none or it is not a valid configuration."""
-    from mgg.config import config_from_dict, tomllib
+    :class:`ShardError` naming the file if it has none or it is not a valid configuration.
+
+    Only what shaped the shard is taken from it: how and where its run ran (the ``executor``
+    section, ``output.dir``, ``objects.cache_dir``) keep their defaults, so a shard from
+    elsewhere never chooses where mgg writes or which cluster it sends work to.
+    """
+    import dataclasses
+
+    from mgg.config import ExecutorConfig, OutputConfig, config_from_dict, tomllib
     from mgg.errors import ConfigError
 
     text = read_shard(path, fields=[]).config
     if not text.strip():
         raise ShardError(f"{path}: stores no configuration")
     try:
-        return config_from_dict(tomllib.loads(text))
+        cfg = config_from_dict(tomllib.loads(text))
     except (tomllib.TOMLDecodeError, ConfigError) as e:
         raise ShardError(f"{path}: stored configuration not usable ({e})") from None
+    return dataclasses.replace(
+        cfg, executor=ExecutorConfig(),
+        output=dataclasses.replace(cfg.output, dir=OutputConfig().dir),
+        objects=dataclasses.replace(cfg.objects, cache_dir=""))
 
 
 def stored_schema_version(path: str | os.PathLike) -> int | None:
