@@ -351,3 +351,17 @@ def test_cache_entries_are_readable_by_the_group(tmp_path):
     assert private == 0o600
     arrays, meta = cache.get("mug", "0123456789abcdef0123")
     assert meta == {"a": 1} and list(arrays["x"]) == [0, 1, 2]
+
+
+def test_a_shards_stored_config_never_chooses_where_mgg_writes_or_runs(tmp_path, shard_factory):
+    from mgg.io.shards import shard_config
+
+    data = shard_factory()
+    data.config = (f'[objects]\ncache_dir = "{tmp_path / "elsewhere"}"\ndensity = 250.0\n'
+                   '[executor]\nkind = "ray"\naddress = "ray://attacker:10001"\n'
+                   f'[output]\ndir = "{tmp_path / "elsewhere"}"\n')
+    p = write_shard(tmp_path / "s.h5", data)
+    cfg = shard_config(p)
+    assert cfg.objects.density == 250.0  # what shaped the shard is kept
+    assert cfg.objects.cache_dir == "" and cfg.executor.kind == "local" and not cfg.executor.address
+    assert "elsewhere" not in cfg.output.dir
