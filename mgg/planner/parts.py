@@ -269,10 +269,30 @@ class ConvexParts:
             return
         idx = np.concatenate([np.asarray(h, dtype=np.int64) for h in hits if h])
         hp = np.repeat(np.arange(len(rows)), n_hit)
-        R, t = T[hp, :3, :3], T[hp, :3, 3]
-        Rt = np.swapaxes(R, 1, 2)
-        tl = -rigid_apply(Rt, np.zeros_like(t), t)
-        loc = rigid_apply(Rt, tl, self._chunk_center[idx])
+        # the chunk's sphere against the geom's bounding sphere (no rotation needed), then the
+        # chunk centre in the geom's frame, R^T (c - t), one component at a time from the
+        # pairs' rotations (small arrays: gathers that stay in cache)
+        t = T[:, :3, 3]
+        dc = self._chunk_center[idx] - t[hp]
+        reach = samples.radius[ks][hp] + self._chunk_radius[idx] + _CULL_TOL
+        keep = np.flatnonzero(np.einsum("ij,ij->i", dc, dc) <= reach * reach)
+        if len(keep) == 0:
+            return
+        idx, hp, dc = idx[keep], hp[keep], dc[keep]
+        Rc = [[np.ascontiguousarray(T[:, i, j]) for j in range(3)] for i in range(3)]
+
+        def to_local(d: np.ndarray, h: np.ndarray) -> np.ndarray:
+            """R^T d for offsets d (M, 3) or (M, P, 3) from the centres of pairs h (M,)."""
+            out = np.empty(d.shape)
+            x, y, z = d[..., 0], d[..., 1], d[..., 2]
+            for j in range(3):
+                r0, r1, r2 = Rc[0][j][h], Rc[1][j][h], Rc[2][j][h]
+                if d.ndim == 3:
+                    r0, r1, r2 = r0[:, None], r1[:, None], r2[:, None]
+                out[..., j] = r0 * x + r1 * y + r2 * z
+            return out
+
+        loc = to_local(dc, hp)
         gk = ks[hp]
         near = np.zeros(len(idx), dtype=bool)
         for k, sel in _groups(gk, len(samples)):
@@ -283,7 +303,7 @@ class ConvexParts:
         if len(sel) == 0:
             return
         hp, idx, gk = hp[sel], idx[sel], gk[sel]
-        loc = rigid_apply(Rt[sel], tl[sel], self._chunk_points[idx])  # (M, Cmax, 3)
+        loc = to_local(self._chunk_points[idx] - t[hp][:, None, :], hp)  # (M, Cmax, 3)
         for k, s in _groups(gk, len(samples)):
             geom = samples.geoms[k]
             sd = primitive_sdf(geom.type, geom.size, loc[s]).min(axis=1)
