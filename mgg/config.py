@@ -234,6 +234,14 @@ class SimulationConfig:
     #   (the fingers balance it) before gravity acts
     free_when_blocked: bool = True  # fingers stopped by the held object short of the contact
     #   threshold (a mirrored gripper off-centre): let the object float, weightless, until it is reached
+    contact_mass: float = 0.01  # [kg] object contacts are as stiff in force terms as this mass's
+    #   at a 2-timestep time constant (heavier: time constant x sqrt(mass / contact_mass)); 0: off
+    transfer_release: Literal["closed", "threshold"] = "closed"  # transfer: gravity acts once
+    #   the hand has finished closing (the transfer threshold met and every actuator's joint at its
+    #   target or stopped, for settle_time); "threshold": the released code's, settle_time after
+    #   the threshold. Either way no later than 2 x settle_time before contact_timeout
+    closed_tolerance: float = 0.02  # [share of the joint's range] this close to its target: closed
+    closed_speed: float = 0.04  # [joint ranges per s] slower than this: the joint has stopped
     rest_time: float = 0.3  # [s] a held object at rest this long is held: its test stops early
     #                         (0 = always simulate the full test_time)
     rest_speed: float = 0.002  # [m/s, rad/s] an object slower than this is at rest
@@ -259,6 +267,9 @@ class SimulationConfig:
         _check_range(s, "batch", self.batch, 1, 1_000_000)
         _check_range(s, "max_penetration", self.max_penetration, 0, 1)
         _check_range(s, "rest_time", self.rest_time, 0, None)
+        _check_range(s, "closed_tolerance", self.closed_tolerance, 0, 1, lo_open=True)
+        _check_range(s, "contact_mass", self.contact_mass, 0, None)
+        _check_range(s, "closed_speed", self.closed_speed, 0, None, lo_open=True)
         _check_range(s, "rest_speed", self.rest_speed, 0, None, lo_open=True)
         _check_range(s, "rest_joint_speed", self.rest_joint_speed, 0, None, lo_open=True)
         if self.settle_time < self.timestep:

@@ -43,6 +43,7 @@ VARIANTS = {
     "no_multiccd": {"multiccd": False},
     "iter_30": {"iterations": 30},
     "cheap": {"timestep": 0.004, "multiccd": False, "iterations": 30},
+    "mass_stiffness": {"contact_mass": 0.0},  # contacts as stiff in acceleration for every mass
 }
 DENSITIES = (100.0, 300.0, 1000.0, 3000.0, 10000.0, 30000.0, 100000.0)
 

@@ -41,8 +41,13 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=100, help="candidates per pair")
     ap.add_argument("--friction", type=float, default=0.2)
     ap.add_argument("--density", type=float, default=1000.0)
+    ap.add_argument("--contact-mass", type=float, default=None,
+                    help="simulation.contact_mass [kg] (default: the config's; 0: off)")
     args = ap.parse_args()
     base = Config()
+    if args.contact_mass is not None:
+        base = dataclasses.replace(base, simulation=dataclasses.replace(base.simulation,
+                                                                        contact_mass=args.contact_mass))
     variants = {"base": base,
                 "low_mu": dataclasses.replace(base, objects=dataclasses.replace(base.objects, friction=args.friction)),
                 "heavy": dataclasses.replace(base, objects=dataclasses.replace(base.objects, density=args.density))}

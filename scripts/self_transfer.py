@@ -41,18 +41,24 @@ def main() -> None:
             poses, joints = d.grasps["pose"][:args.n], d.grasps["joints"][:args.n]
             src = label_batch(scene, poses, joints, "label")
             held = src.status == "held"
-            out = label_batch(scene, poses[held], None, "transfer")
+            # a grasp moved to its own gripper keeps its pre-shape joints (no closing target)
+            out = label_batch(scene, poses[held], joints[held], "transfer")
             per.setdefault(d.gripper, []).append((int(held.sum()), out.status.astype(str)))
             print(f"  {d.gripper}/{d.object_id}: {held.sum()} held of {len(poses)}, "
                   f"{np.mean(out.status == 'held') if held.any() else float('nan'):.2f} hold again",
                   flush=True)
-    print(f"\n{'gripper':10s} {'source held':>11s} {'hold again':>10s}  others")
+    print(f"\n{'gripper':10s} {'source held':>11s} {'hold again':>10s} {'of reachable':>12s}  others")
     for g in gripper_order(per):
         n = sum(h for h, _ in per[g])
         st = np.concatenate([s for _, s in per[g]]) if n else np.zeros(0, dtype=str)
         rate = float(np.mean(st == "held")) if n else float("nan")
+        # reachable: the open pose does not start inside the object (a planner grasp whose
+        # fingers were planned closed around a part the open fingers sweep through)
+        reach = st != "penetrating"
+        rrate = float(np.mean(st[reach] == "held")) if reach.any() else float("nan")
         others = Counter(x for x in st if x != "held")
-        print(f"{g:10s} {n:11d} {rate:10.2f}  " + ", ".join(f"{k} {v}" for k, v in others.most_common()))
+        print(f"{g:10s} {n:11d} {rate:10.2f} {rrate:12.2f}  "
+              + ", ".join(f"{k} {v}" for k, v in others.most_common()))
 
 
 if __name__ == "__main__":

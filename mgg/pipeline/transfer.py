@@ -87,9 +87,9 @@ def transfer_pair(target_gripper: str, object_id: str, label_dir: str | os.PathL
 
     obj = shard_object(_object_record(sources), cfg, sources[0].path)
     record = obj.record()  # the object as simulated here (this config's density and friction)
-    results = (label_transferred(target, obj, palm, cfg, jobs, progress) if n
+    joints = start_joints(target, sources)
+    results = (label_transferred(target, obj, palm, cfg, jobs, progress, joints) if n
                else _empty_results(target, 0))
-    joints = np.tile(np.asarray(target.open_q(), dtype=float), (n, 1))
     grasps = {
         "pose": palm,
         "joints": joints,
@@ -122,6 +122,22 @@ def transfer_pair(target_gripper: str, object_id: str, label_dir: str | os.PathL
     return out
 
 
+def start_joints(target: Any, sources: list[SourceGrasps]) -> np.ndarray:
+    """(N, J) joints the transferred grasps start from: the target's open pose; a grasp moved to
+    its own gripper keeps its pre-shape joints (those without a closing target, such as the
+    Barrett's spread), which no other gripper's grasp can give."""
+    from mgg.sim.controller import preshape_joints
+
+    open_q = np.asarray(target.open_q(), dtype=float)
+    rows = []
+    for s in sources:
+        q = np.tile(open_q, (len(s), 1))
+        if s.source_gripper == target.name and len(s):
+            q = preshape_joints(target, s.joints)
+        rows.append(q)
+    return np.concatenate(rows, axis=0) if rows else np.zeros((0, len(open_q)))
+
+
 def _empty_results(gripper: Any, n: int) -> dict[str, np.ndarray]:
     from mgg.sim.results import LabelResults
 
@@ -129,14 +145,15 @@ def _empty_results(gripper: Any, n: int) -> dict[str, np.ndarray]:
 
 
 def label_transferred(target: Any, obj: Any, palm_poses: np.ndarray, cfg: Config, jobs: int = 1,
-                      progress: Any = None) -> dict[str, np.ndarray]:
+                      progress: Any = None, joints: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Label transferred grasps with the harness's transfer controller; the label fields.
 
     obj: the prepared object (:func:`mgg.objects.prepare.recorded_object` of the source
-    shards' ``object/`` group, prepared with this config); ``jobs`` simulation threads.
+    shards' ``object/`` group, prepared with this config); ``jobs`` simulation threads;
+    joints: (N, J) start joints (:func:`start_joints`; None: the open pose).
     """
     from mgg.pipeline.label import label_grasps
 
-    res = label_grasps(target, obj, palm_poses, None, cfg, mode="transfer", jobs=jobs,
+    res = label_grasps(target, obj, palm_poses, joints, cfg, mode="transfer", jobs=jobs,
                        progress=progress)
     return res.as_fields()

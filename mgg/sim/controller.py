@@ -17,7 +17,7 @@ Two controllers share the targets:
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
@@ -35,16 +35,22 @@ MODES: tuple[str, ...] = ("label", "transfer")
 def initial_joints(scene: Scene, joints: np.ndarray | None, mode: Mode) -> np.ndarray:
     """(J,) joint values a grasp starts from: the grasp's (label) or the open pose (transfer).
 
+    In transfer, given joints set only the pre-shape joints, those without a closing target
+    (the Barrett's spread, the Robotiq's scissor): a grasp moved to its own gripper keeps its
+    pre-shape; every other joint starts open.
+
     Couplings are applied and values clipped to the joint limits, so the first step does
     not start with a violated equality or limit.
     """
-    if mode == "transfer" or joints is None:
+    if joints is None:
         q = np.array(scene.open_q, dtype=float)
     else:
         q = np.array(joints, dtype=float)
         if q.shape != scene.open_q.shape:
             raise ValueError(f"joints of shape {q.shape}; expected ({len(scene.open_q)},) in the "
                              f"order {scene.joint_names}")
+        if mode == "transfer":  # open, but for the pre-shape joints (no closing target)
+            q = np.where(scene.close_known, scene.open_q, q)
     q = apply_couplings(q, scene.gripper.couplings)
     lo = scene.model.jnt_range[:, 0][_joint_ids(scene)]
     hi = scene.model.jnt_range[:, 1][_joint_ids(scene)]
@@ -52,6 +58,14 @@ def initial_joints(scene: Scene, joints: np.ndarray | None, mode: Mode) -> np.nd
     finite = np.isfinite(q)
     q[limited & finite] = np.clip(q, lo, hi)[limited & finite]
     return q
+
+
+def preshape_joints(gripper: Any, joints: np.ndarray) -> np.ndarray:
+    """(N, J) the open pose, with ``joints``' values (N, J) for the pre-shape joints: those
+    whose spec gives no closing target (they keep their start value while the hand closes)."""
+    known = np.array([gripper.spec.joint(n).close is not None for n in gripper.joint_names])
+    open_q = np.asarray(gripper.open_q(), dtype=float)
+    return np.where(known, open_q, np.asarray(joints, dtype=float))
 
 
 def _joint_ids(scene: Scene) -> np.ndarray:

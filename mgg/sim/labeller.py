@@ -31,11 +31,17 @@ paper) a disturbance test:
    ``cap``. The largest force held per direction is ``disturbance``; their minimum
    ``robustness``.
 
-The ``transfer`` controller is the paper's: the gripper starts open and every driven joint
-closes; a joint marked ``hold`` stops (its target becomes its value then) a reaction time
-after a contact link it moves first touches the object, so each finger stops where it
-touches; ``squeeze`` joints (the fingers' roots) drive on to their closing targets, and a
-joint whose links touch nothing keeps closing: nothing freezes in mid-air.
+The ``transfer`` controller is the paper's: the gripper starts open (pre-shape joints, those
+without a closing target, at the given joints' values) and every driven joint closes; a joint
+marked ``hold`` stops (its target becomes its value then) a reaction time after a contact
+link it moves first touches the object, so each finger stops where it touches; ``squeeze``
+joints (the fingers' roots) drive on to their closing targets, and a joint whose links touch
+nothing keeps closing: nothing freezes in mid-air. With ``transfer_release = "closed"`` (the
+default) the weld lets go once the hand has finished closing: the transfer threshold met and
+every actuator's joint within ``closed_tolerance`` of its target or slower than
+``closed_speed`` for ``settle_time`` (at the latest ``2 x settle_time`` before the contact
+timeout); the released code's rule (``"threshold"``) lets go ``settle_time`` after the
+threshold, while the other fingers may still be on their way.
 
 A NaN, a MuJoCo warning or an exploding velocity makes a grasp ``unstable`` (fall time -1)
 in the fall-off phases, and ends a disturbance direction at the force reached. The rules are
@@ -107,6 +113,7 @@ class _Slots:
         self.float_at = np.full(n, INF, dtype=np.int64)  # first step floating weightless
         self.end = np.full(n, INF, dtype=np.int64)  # first step past the test
         self.blocked_run = np.zeros(n, dtype=np.int64)
+        self.still_run = np.zeros(n, dtype=np.int64)  # transfer: steps the hand has been still
         self.lost_run = np.zeros(n, dtype=np.int64)
         self.rest_run = np.zeros(n, dtype=np.int64)
         self.slip = np.full(n, -1, dtype=np.int64)
@@ -126,7 +133,7 @@ class _Slots:
         self.grasp[s] = -1
         self.contact[s], self.slip[s], self.direction[s] = -1, -1, -1
         self.release[s] = self.unweld[s] = self.float_at[s] = self.end[s] = INF
-        self.blocked_run[s] = self.lost_run[s] = self.rest_run[s] = 0
+        self.blocked_run[s] = self.still_run[s] = self.lost_run[s] = self.rest_run[s] = 0
         self.step[s] = self.total[s] = self.max_links[s] = 0
         self.touched[s] = False
         self.freeze[s] = INF
@@ -158,6 +165,13 @@ class Labeller:
         self.push = PALM_DIRECTIONS @ T_PALM_IN_WORLD[:3, :3].T  # (6, 3) world directions
         self.moves = _links_moved(scene)  # (nu, L): contact links each actuator moves
         self.hold_act = np.asarray(scene.hold_after_contact, dtype=bool)[scene.act_joint]
+        self.wait_closed = mode == "transfer" and self.cfg.transfer_release == "closed"
+        qadr = scene.joint_qpos[scene.act_joint]
+        jnt = np.array([int(np.flatnonzero(m.jnt_qposadr == a)[0]) for a in qadr], dtype=int)
+        span = np.diff(m.jnt_range[jnt], axis=1)[:, 0]
+        span = np.where(span > 0, span, 1.0)  # an unlimited joint: per radian / metre
+        self.closed_tol = self.cfg.closed_tolerance * span  # (nu,)
+        self.closed_speed = self.cfg.closed_speed * span
 
     # -- the loop -----------------------------------------------------------------------
     def run(self, palm_poses: np.ndarray, joints: np.ndarray | None = None,
@@ -322,6 +336,16 @@ class Labeller:
             sl.freeze[s, a] = steps[i, k] + self.n.settle
             sl.frozen[s, a] = tr.qpos[i, k, sc.joint_qpos[sc.act_joint[a]]]
 
+    def _closed(self, act: np.ndarray, steps: np.ndarray, tr: Trace) -> np.ndarray:
+        """(n, K) transfer: every actuator's joint is at its target or has stopped."""
+        sc, sl = self.scene, self.sl
+        frozen = steps[:, :, None] >= sl.freeze[act][:, None, :]
+        target = np.where(frozen, sl.frozen[act][:, None, :], sl.ctrl[act][:, None, :])
+        q = tr.qpos[:, :, sc.joint_qpos[sc.act_joint]]
+        v = tr.qvel[:, :, sc.joint_dof[sc.act_joint]]
+        done = (np.abs(q - target) < self.closed_tol) | (np.abs(v) < self.closed_speed)
+        return done.all(axis=2)
+
     def _reacting(self, act: np.ndarray) -> np.ndarray:
         """(n,) grasps whose next chunk must be no longer than the reaction time: held by the
         weld, or (transfer) a hold actuator still closing before the test ends."""
@@ -337,7 +361,12 @@ class Labeller:
         valid = steps < n.timeout
         nl = rules.links_touching(tr.sensordata, sc.link_sensor)
         touch = rules.touching(tr.sensordata, sc.gripper_sensor) | (nl > 0)
-        kc = rules.first_true(valid & (nl >= self.threshold))
+        ready = valid & (nl >= self.threshold)
+        if self.wait_closed:
+            still = self._closed(act, steps, tr)
+            sruns = rules.runs(still, sl.still_run[act])
+            ready &= (sruns >= n.settle) | (steps >= n.timeout - 2 * n.settle)
+        kc = rules.first_true(ready)
         blocked = valid & (nl > 0) & rules.stalled(tr.qvel, sc.gripper_dofs, STALL_SPEED)
         blocked &= (sl.float_at[act] == INF)[:, None] & bool(self.cfg.free_when_blocked)
         runs = rules.runs(blocked, sl.blocked_run[act])
@@ -360,6 +389,8 @@ class Labeller:
             sl.touched[s] |= bool(np.any(valid[i] & touch[i]))
             sl.max_links[s] = max(sl.max_links[s], int(np.max(np.where(valid[i], nl[i], 0))))
             sl.blocked_run[s] = runs[i, -1]
+            if self.wait_closed:
+                sl.still_run[s] = sruns[i, -1]
             if kb[i] != rules.NEVER:
                 sl.float_at[s] = steps[i, kb[i]] + n.settle
             if steps[i, -1] >= n.timeout - 1:

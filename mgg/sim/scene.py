@@ -24,6 +24,7 @@ config become MuJoCo enums only in :func:`apply_options`.
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -99,9 +100,26 @@ def apply_options(option: Any, cfg: SimulationConfig) -> None:
 
 
 def constraint_solref(cfg: SimulationConfig) -> tuple[float, float]:
-    """solref of the object's contacts and of the hold weld: a time constant of 2 timesteps
-    (at least 4 ms; MuJoCo's stability rule), critically damped."""
+    """solref of the hold weld: a time constant of 2 timesteps (at least 4 ms; MuJoCo's
+    stability rule), critically damped."""
     return (max(2.0 * cfg.timestep, 0.004), 1.0)
+
+
+def contact_solref(cfg: SimulationConfig, mass: float) -> tuple[float, float]:
+    """solref of the object's contacts: the same stiffness in force terms for every object.
+
+    MuJoCo's contact stiffness is an acceleration per unit of penetration, so under one force
+    a light object sinks, slides and turns more than a heavy one (a 12 g object 200 times more
+    than a 2.5 kg one), and a heavier object would resist a disturbance better. The time
+    constant grows as sqrt(mass / contact_mass) above ``contact_mass``: stiffness / mass is
+    constant, so a force deflects every object alike. Objects up to ``contact_mass`` keep
+    :func:`constraint_solref`'s 2-timestep constant, the stiffest that is stable; 0 turns the
+    scaling off.
+    """
+    tc, ratio = constraint_solref(cfg)
+    if cfg.contact_mass > 0 and mass > cfg.contact_mass:
+        tc *= math.sqrt(mass / cfg.contact_mass)
+    return (tc, ratio)
 
 
 
@@ -247,7 +265,7 @@ def _add_object_and_hold(spec: Any, obj: Any, sim: SimulationConfig, mu: float) 
         fr = np.array(g.friction, dtype=float)
         fr[0] = mu
         g.friction = fr
-        g.solref = constraint_solref(sim)
+        g.solref = contact_solref(sim, float(obj.mass))
         g.solimp = _CONTACT_SOLIMP
     spec.worldbody.add_body(name=ANCHOR_BODY, mocap=True)
     weld = spec.add_equality(name=HOLD_WELD)

@@ -35,7 +35,8 @@ class SourceGrasps:
     """The sampled successful grasps of one (source gripper, object) label shard.
 
     ``indices`` (K,) int64 rows in the label shard, ascending; ``palm_poses`` (K, 7) [m] and unit
-    quaternion (w, x, y, z) of the source palm frame in the object frame; ``num_successful`` and
+    quaternion (w, x, y, z) of the source palm frame in the object frame; ``joints`` (K, J) the
+    grasps' joints (the source gripper's order); ``num_successful`` and
     ``num_grasps`` count the whole shard.
     """
 
@@ -45,6 +46,7 @@ class SourceGrasps:
     indices: np.ndarray
     palm_poses: np.ndarray
     fall_time: np.ndarray
+    joints: np.ndarray  # (K, J) the source grasps' joint values, in the source gripper's order
     num_successful: int
     num_grasps: int
 
@@ -72,7 +74,7 @@ def sample_indices(mask: np.ndarray, per_pair: int, rng: np.random.Generator) ->
 def sample_label_shard(path: str | os.PathLike, cfg: Config) -> SourceGrasps:
     """The seeded sample of successful grasps of one label shard."""
     path = Path(path)
-    data = read_shard(path, fields=["pose", "fall_time", "status"])
+    data = read_shard(path, fields=["pose", "joints", "fall_time", "status"])
     if data.stage != "label":
         raise ShardError(f"{path}: stage {data.stage!r}; transfer samples from label shards only")
     mask = successful_mask(data.grasps["fall_time"], data.grasps["status"], cfg.transfer.min_fall_time)
@@ -83,6 +85,7 @@ def sample_label_shard(path: str | os.PathLike, cfg: Config) -> SourceGrasps:
     return SourceGrasps(source_gripper=data.gripper, object_id=data.object_id, path=path,
                         indices=idx, palm_poses=np.asarray(data.grasps["pose"], float)[idx],
                         fall_time=np.asarray(data.grasps["fall_time"], float)[idx],
+                        joints=np.asarray(data.grasps["joints"], float)[idx].reshape(len(idx), -1),
                         num_successful=int(mask.sum()), num_grasps=data.num_grasps)
 
 
