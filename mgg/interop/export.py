@@ -159,7 +159,7 @@ def export_scene(shard: str | os.PathLike, index: int, out: str | os.PathLike,
 
     from mgg.grippers.registry import get_gripper
     from mgg.io.shards import read_shard, shard_config
-    from mgg.objects.prepare import recorded_object
+    from mgg.pipeline.label import shard_object
     from mgg.sim.controller import initial_joints
     from mgg.sim.scene import HOLD_WELD, build_scene
 
@@ -171,7 +171,7 @@ def export_scene(shard: str | os.PathLike, index: int, out: str | os.PathLike,
                        f"(0 .. {d.num_grasps - 1})")
     cfg = cfg or shard_config(shard)
     gripper = get_gripper(d.gripper)
-    obj = recorded_object(d.object, cfg.objects, cfg.run.objects, cfg.run.object_format)
+    obj = shard_object(d.object, cfg, shard)  # the mesh the shard was made with, or an error
     scene = build_scene(gripper, obj, cfg.simulation, friction=float(d.object.get("friction", obj.friction)))
     spec = _scene_spec(gripper, obj, cfg, float(d.object.get("friction", obj.friction)))
     spec.equality(HOLD_WELD).active = False  # released: the test phase from keyframe "release"
