@@ -365,3 +365,12 @@ def test_a_shards_stored_config_never_chooses_where_mgg_writes_or_runs(tmp_path,
     assert cfg.objects.density == 250.0  # what shaped the shard is kept
     assert cfg.objects.cache_dir == "" and cfg.executor.kind == "local" and not cfg.executor.address
     assert "elsewhere" not in cfg.output.dir
+
+
+def test_signing_refuses_a_file_without_the_user_block(clean_shards, tmp_path):
+    raw, _ = clean_shards["generate"]
+    p = tmp_path / "legacy.h5"
+    p.write_bytes(raw[USERBLOCK:])
+    with pytest.raises(ShardError, match="no user block"):
+        sign_shard(p)
+    assert p.read_bytes() == raw[USERBLOCK:] and is_complete(p)

@@ -135,8 +135,12 @@ def _write_value(group, name: str, value: Any, units: str) -> None:
 def sign_shard(path: str | os.PathLike) -> None:
     """Write the SHA-256 of everything after the user block into the user block (done by
     :func:`write_shard`; call it after editing a shard by hand with h5py, which keeps the block
-    but not the digest)."""
+    but not the digest). :class:`ShardError` for a file without the user block (written before
+    checksums: its first bytes are HDF5's own)."""
     with open(path, "rb+") as fh:
+        if fh.read(len(_HDF5_SIGNATURE)) == _HDF5_SIGNATURE:
+            raise ShardError(f"{path}: has no user block for a checksum (written before checksums); "
+                             "write it again with mgg.io.shards.write_shard")
         fh.seek(USERBLOCK)
         digest = _file_digest(fh)
         head = DIGEST_MAGIC + digest.encode() + b"\n"
