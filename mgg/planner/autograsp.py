@@ -91,22 +91,15 @@ def autograsp(kin, penetration: Penetration, base_T: np.ndarray, q_driven: np.nd
         cur[rows] = new
         mv &= ~stop
         moving[rows] = mv
+    reset = np.zeros(b, dtype=bool)  # grasps with a joint bisected from its planned value
     if sweep is not penetration:
-        # one exact test where the sweep stopped: a joint the cheaper test let through is
-        # bisected again from its planned value
-        rows = np.flatnonzero(np.any(np.abs(cur - start) > 1e-12, axis=1))
-        if len(rows):
-            act = np.abs(cur[rows] - start[rows]) > 1e-12
-            bad = blocked(cur[rows], rows, act) & act
-            if bad.any():
-                c, h, hh, s0 = cur[rows], hi[rows], hit[rows], start[rows]
-                h[bad], c[bad], hh[bad] = c[bad], s0[bad], True
-                cur[rows], hi[rows], hit[rows] = c, h, hh
+        reset = _recheck(blocked, start, cur, hi, hit)
+    extra = int(np.ceil(np.log2(max(steps, 1)))) if reset.any() else 0
     # bisection between the last free value (cur) and the first penetrating one (hi)
-    for _ in range(BISECTIONS):
-        rows = np.flatnonzero(hit.any(axis=1))
+    for it in range(extra + BISECTIONS):
+        rows = np.flatnonzero(hit.any(axis=1) & (reset | (it >= extra)))
         if len(rows) == 0:
-            break
+            continue
         hr = hit[rows]
         mid = np.where(hr, 0.5 * (cur[rows] + hi[rows]), cur[rows])
         bad = blocked(mid, rows, hr) & hr
@@ -116,3 +109,22 @@ def autograsp(kin, penetration: Penetration, base_T: np.ndarray, q_driven: np.nd
         c[ok] = mid[ok]
         cur[rows], hi[rows] = c, h
     return cur, hit
+
+
+def _recheck(blocked, start: np.ndarray, cur: np.ndarray, hi: np.ndarray, hit: np.ndarray) -> np.ndarray:
+    """One exact test where a cheaper sweep stopped: a joint it let through into the object is
+    bisected again from its planned value (cur, hi and hit (B, D) are updated in place).
+    Returns (B,) bool, the grasps with such a joint: they get as many more halvings as the sweep
+    had increments, for the same resolution as a joint the sweep stopped."""
+    reset = np.zeros(len(cur), dtype=bool)
+    rows = np.flatnonzero(np.any(np.abs(cur - start) > 1e-12, axis=1))
+    if len(rows) == 0:
+        return reset
+    act = np.abs(cur[rows] - start[rows]) > 1e-12
+    bad = blocked(cur[rows], rows, act) & act
+    if bad.any():
+        c, h, hh, s0 = cur[rows], hi[rows], hit[rows], start[rows]
+        h[bad], c[bad], hh[bad] = c[bad], s0[bad], True
+        cur[rows], hi[rows], hit[rows] = c, h, hh
+        reset[rows] = bad.any(axis=1)
+    return reset
