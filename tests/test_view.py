@@ -123,14 +123,24 @@ def test_view_renders_in_headless_chromium_and_stops_cleanly(shard, tmp_path):
     port = _free_port()
     proc = subprocess.Popen([sys.executable, "-m", "mgg.cli.main", "view", str(shard), "--port",
                              str(port)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    said: list[str] = []
+    reader = threading.Thread(target=lambda: said.extend(proc.stdout), daemon=True)
+    reader.start()
     try:
-        _wait_http(f"http://localhost:{port}/", 120)
+        end = time.monotonic() + 120
+        while not any(s.startswith("mgg view: ") for s in said):  # the scene is being served
+            assert proc.poll() is None and time.monotonic() < end, said
+            time.sleep(0.2)
+        _wait_http(f"http://localhost:{port}/", 30)
         lines = _chromium_screenshot(f"http://localhost:{port}/", tmp_path / "page.png",
                                      ("Model loaded and scene initialized",
                                       "First remote draw frame"))
     finally:
         proc.send_signal(signal.SIGTERM)
-        out, _ = proc.communicate(timeout=60)
+        proc.wait(timeout=60)
+        reader.join(30)
+        proc.stdout.close()
+    out = "".join(said)
     assert proc.returncode == 0, out
     assert "mgg view: stopped" in out and "Traceback" not in out
     assert _refused(port)  # the server is gone

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 import threading
 import time
 from dataclasses import dataclass, field
@@ -130,11 +131,24 @@ class GraspPlayer:
         self.frames = np.zeros((1, 1))
         self.verdict = 0
         self.scene: Any = None
+        self.pending: Any = None  # a scene recorded but not yet sent to the viewer
 
     def load(self, handle: Any, index: int) -> None:
         """Record grasp ``index``'s test and send its scene to the viewer."""
+        self.prepare(index)
+        self.publish(handle)
+
+    def publish(self, handle: Any) -> None:
+        """Send the current scene to the viewer if it is not the one shown."""
         import mujoco
 
+        if self.pending is not None:
+            self.scene, self.pending = self.pending, None
+            self.data = mujoco.MjData(self.scene.model)
+            handle.set_model(self.scene.model, data=self.data)
+
+    def prepare(self, index: int) -> None:
+        """Record grasp ``index``'s test (its scene is sent by :meth:`publish`)."""
         from mgg.api import record_test, shard_scene
 
         g = self.grasps[index]
@@ -146,9 +160,7 @@ class GraspPlayer:
         result, self.frames, self.verdict = record_test(scene, s.grasps["pose"][g.row],
                                                         s.grasps["joints"][g.row], mode, self.after)
         if scene is not self.scene:
-            self.scene = scene
-            self.data = mujoco.MjData(scene.model)
-            handle.set_model(scene.model, data=self.data)
+            self.pending = scene
         dt = float(scene.model.opt.timestep)
         stored = ", ".join(f"{k} {_fmt(v)}" for k, v in g.stored.items())
         with self.state.lock:
@@ -176,20 +188,24 @@ def _fmt(v: Any) -> str:
 def serve(grasps: list[Grasp], port: int, cfg: str | None = None, after: float = 0.5,
           allow_mesh_change: bool = False, seconds: float | None = None,
           ready: threading.Event | None = None, stop: threading.Event | None = None,
-          start: int = 0, state: ViewState | None = None) -> None:
-    """Serve the viewer on ``port`` until Ctrl-C, ``stop`` or ``seconds`` (then close it);
-    ``ready`` is set once the first grasp's scene is sent; ``state`` is the panel's (made
-    here when None)."""
+          start: int = 0, state: ViewState | None = None,
+          on_ready: Any = None) -> None:
+    """Serve the viewer on ``port`` until ``stop`` or ``seconds`` (then close it); ``ready``
+    is set and ``on_ready()`` called once the first grasp's scene is sent (a page loaded
+    before that shows an empty scene); ``state`` is the panel's (made here when None)."""
     from mujoco.studio import launch_web, viewer_protocol
 
     state = state if state is not None else ViewState(len(grasps), current=start)
     config = viewer_protocol.ViewerConfig(gfx="web", http_port=port, title="mgg view")
     player = GraspPlayer(grasps, state, cfg, after, allow_mesh_change)
+    player.prepare(start)  # the slow part, before the page is served
     handle = launch_web.launch(config, plugins=[_panel_plugin(state)])
     try:
-        player.load(handle, start)
+        player.publish(handle)
         if ready is not None:
             ready.set()
+        if on_ready is not None:
+            on_ready()
         dt = float(player.scene.model.opt.timestep)
         t0 = end = time.monotonic()
         end = t0 + seconds if seconds is not None else float("inf")
@@ -244,12 +260,16 @@ def view_cmd(source: Path, stage: str, rank: int | None, port: int, after: float
         if not hits:
             raise MggError(f"--rank {rank}: no grasp of that rank in {source}")
         start = hits[0]
-    click.echo(f"mgg view: {len(grasps)} grasps of {source} at http://localhost:{port}/ "
-               "(Ctrl-C stops)")
+    def announce() -> None:
+        click.echo(f"mgg view: {len(grasps)} grasps of {source} at http://localhost:{port}/ "
+                   "(Ctrl-C stops)")
+        sys.stdout.flush()
+
     stop = threading.Event()
     old = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        serve(grasps, port, config, after, allow_mesh_change, start=start, stop=stop)
+        serve(grasps, port, config, after, allow_mesh_change, start=start, stop=stop,
+              on_ready=announce)
     finally:
         for s, h in old.items():
             signal.signal(s, h)
