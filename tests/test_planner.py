@@ -507,6 +507,21 @@ def test_closing_with_a_cheap_sweep_ends_exactly_legal(cube):
     assert np.mean(np.abs(q_sdf - q_exact).max(axis=1) < 0.05) > 0.8
 
 
+def test_a_shortfall_says_why_in_the_stats_and_the_log(cube, caplog):
+    from mgg.grippers.registry import get_gripper
+    from mgg.planner.planner import REJECTIONS, GraspPlanner
+
+    cfg = override(Config(), planner__chains=16, planner__steps=10, planner__max_rounds=1).planner
+    planner = GraspPlanner(get_gripper("franka"), cube, cfg)
+    with caplog.at_level("WARNING", logger="mgg.planner.planner"):
+        cand = planner.plan(500, np.random.default_rng(0))
+    s = cand.stats
+    assert len(cand) < 500 and s["requested"] == 500
+    # every closed state is either kept or rejected for one reason
+    assert s["legal_states"] == len(cand) + s["surplus"] + sum(s[k] for k in REJECTIONS)
+    assert "only" in caplog.text and "one finger" in caplog.text and "duplicate" in caplog.text
+
+
 def test_kept_franka_candidates_touch_with_both_pads(franka_shard):
     from mgg.io.shards import read_shard
 

@@ -57,6 +57,9 @@ CONTACTS_PER_GEOM = 3
 PAIR_STEP, PAIR_CLEARANCE = 0.002, 0.004
 #: approach directions tried per surface pair (the one with the palm farthest outside is used)
 PAIR_APPROACHES = 6
+#: why closed states were not kept (counts in the plan's stats, and so in the shard's attributes)
+REJECTIONS = ("rejected_penetrating", "rejected_no_touch", "rejected_mujoco", "rejected_one_finger",
+              "rejected_duplicate")
 #: how many times an illegal starting pose is pushed back along the surface normal
 _BACKOFF_TRIES = 6
 
@@ -271,12 +274,17 @@ class GraspPlanner:
         log.debug("round: %d states, %d legal after closing, %d touching, %d both",
                   len(pen), int((pen <= cfg.collision_margin).sum()), int(hit.any(axis=1).sum()),
                   int(keep.sum()))
+        rejected = {"rejected_penetrating": int((pen > cfg.collision_margin).sum()),
+                    "rejected_no_touch": int(((pen <= cfg.collision_margin) & ~hit.any(axis=1)).sum()),
+                    "rejected_mujoco": int(keep.sum())}
         if self.mujoco_check is not None and keep.any():
             k = np.flatnonzero(keep)
             mj = self.mujoco_check.penetration(self.kin.full_from_driven(qd[k]), base[k])
             pen[k] = np.maximum(pen[k], mj)
             keep[k] = mj <= cfg.collision_margin
         idx = np.flatnonzero(keep)
+        rejected["rejected_mujoco"] -= len(idx)
+        rejected["rejected_one_finger"] = len(idx)
         fk = self.forward(base[idx], qd[idx])
         pts, nrm = self.kin.contacts(fk)
         e = self.energy(pts, nrm, self.sdf_query)
@@ -290,6 +298,7 @@ class GraspPlanner:
             idx, pts, d, g, touching = idx[sel], pts[sel], d[sel], g[sel], touching[sel]
             e = EnergyResult(total=e.total[sel], terms={k: v[sel] for k, v in e.terms.items()},
                              contact_distance=d, surface_normal=g)
+        rejected["rejected_one_finger"] -= len(idx)
         eps = np.full(len(idx), np.nan)  # computed for the de-duplicated ones: see epsilon()
         t3 = time.perf_counter()
         palm = base[idx] @ self.gripper.T_palm_in_base
@@ -301,7 +310,7 @@ class GraspPlanner:
             "epsilon": eps, "contact_distance": d, "penetration": pen[idx]})
         info = {"chains": n_chains, "legal_states": int(ok.sum()), "kept": len(idx),
                 "evaluations": res.evaluations, "anneal_s": t1 - t0, "autograsp_s": t2 - t1,
-                "score_s": t3 - t2}
+                "score_s": t3 - t2, **rejected}
         return cand, info
 
     def epsilon(self, palm_pose: np.ndarray, joints: np.ndarray) -> np.ndarray:
@@ -402,8 +411,9 @@ class GraspPlanner:
         kept_T = np.zeros((0, 4, 4))
         have = 0
         max_rounds = cfg.max_rounds or (4 * math.ceil(num / cfg.chains) + 4)
-        stats = {"rounds": 0, "chains": 0, "evaluations": 0, "anneal_s": 0.0, "autograsp_s": 0.0,
-                 "score_s": 0.0, "dedup_s": 0.0, "closed_legal": 0}
+        stats = {"requested": num, "rounds": 0, "chains": 0, "evaluations": 0, "anneal_s": 0.0,
+                 "autograsp_s": 0.0, "score_s": 0.0, "dedup_s": 0.0, "closed_legal": 0,
+                 "legal_states": 0, "surplus": 0, **dict.fromkeys(REJECTIONS, 0)}
         yield_rate = 0.5
         t_start = time.perf_counter()
         while have < num and stats["rounds"] < max_rounds:
@@ -414,6 +424,8 @@ class GraspPlanner:
             palm_T = pose_to_mat(cand["pose"]) if len(cand) else np.zeros((0, 4, 4))
             order = np.argsort(cand["energy"], kind="stable")
             idx = dedup(palm_T, order, self.radius, cfg.dedup_threshold, kept_T)
+            stats["rejected_duplicate"] += len(cand) - len(idx)
+            stats["surplus"] += max(len(idx) - need, 0)
             idx = idx[: need]
             t1 = time.perf_counter()
             stats["dedup_s"] += t1 - t0
@@ -428,7 +440,7 @@ class GraspPlanner:
             stats["chains"] += n_chains
             stats["evaluations"] += info["evaluations"]
             stats["closed_legal"] += info["kept"]
-            for k in ("anneal_s", "autograsp_s", "score_s"):
+            for k in ("anneal_s", "autograsp_s", "score_s", "legal_states", *REJECTIONS[:-1]):
                 stats[k] += info[k]
             yield_rate = max(0.9 * yield_rate + 0.1 * len(idx) / n_chains, len(idx) / n_chains)
             log.debug("round %d: %d chains, %d legal closed, %d new (total %d of %d)",
@@ -437,8 +449,11 @@ class GraspPlanner:
                 progress(have, num)
         stats["seconds"] = time.perf_counter() - t_start
         if have < num:
-            log.warning("%s on %s: only %d of %d candidates after %d rounds",
-                        self.gripper.name, self.obj.id, have, num, stats["rounds"])
+            why = ", ".join(f"{stats[k]} {k.removeprefix('rejected_').replace('_', ' ')}"
+                            for k in REJECTIONS)
+            log.warning("%s on %s: only %d of %d candidates after %d rounds (max_rounds); of "
+                        "%d annealed states closed, rejected: %s", self.gripper.name,
+                        self.obj.id, have, num, stats["rounds"], stats["legal_states"], why)
         if not kept:
             contacts = self.kin.contacts(self.kin.forward(self.q_open[None]))[0].shape[1]
             return Candidates.empty(len(self.kin.joint_names), contacts, stats)
