@@ -165,6 +165,10 @@ def test_missing_joint_and_bad_files_are_one_clear_error(tmp_path, cfg):
     bad.write_text(json.dumps(doc))
     with pytest.raises(MggError, match="pose row 2 has a quaternion of norm 1.414"):
         import_release(tmp_path / "d", tmp_path / "run", cfg)
+    typo = _write_release(tmp_path / "e", palm)
+    typo.write_text(typo.read_text().replace('"cube_5cm"', '"cube_5cn"'))
+    with pytest.raises(MggError, match="'cube_5cn'.*cube_5cm"):
+        import_release(tmp_path / "e", tmp_path / "run", cfg)
     assert not (tmp_path / "run").exists()
 
 

@@ -261,23 +261,24 @@ def find_release_files(root: str | os.PathLike) -> list[Path]:
 
 def read_release(root: str | os.PathLike, centres: dict[str, np.ndarray] | None = None,
                  quat_order: str = "auto", overrides: dict[str, ReleaseSpec] | None = None,
-                 ) -> list[ReleasePair]:
+                 docs: list[tuple[Path, dict]] | None = None) -> list[ReleasePair]:
     """Every (gripper, object) pair of the released files under ``root``, in mgg's frames.
 
     ``centres``: object id -> (3,) centre [m] in its mesh frame, for the quaternion-order check
     (objects left out are not checked). Files of one pair are concatenated in file order.
+    ``docs``: the files already read (:func:`read_release_file`), in place of reading ``root``.
     """
     from mgg.grippers.registry import get_gripper
 
     if quat_order not in QUAT_ORDERS:
         raise ReleaseFormatError(f"quaternion order {quat_order!r} is unknown; allowed: {', '.join(QUAT_ORDERS)}")
-    files = find_release_files(root)
-    if not files:
+    if docs is None:
+        docs = [(p, read_release_file(p)) for p in find_release_files(root)]
+    if not docs:
         raise ReleaseFormatError(f"{root}: no .json files; point at the released dataset's folder")
     tables = release_tables(overrides)
     groups: dict[tuple[str, str], list[tuple[Path, dict, np.ndarray, np.ndarray]]] = {}
-    for path in files:
-        doc = read_release_file(path)
+    for path, doc in docs:
         name, table = _gripper_of(doc["gripper"], tables, str(path))
         gripper = get_gripper(name)
         centre = (centres or {}).get(doc["object_ID"])
@@ -378,12 +379,14 @@ def import_release(root: str | os.PathLike, out_dir: str | os.PathLike, cfg: Any
     from mgg.objects.prepare import prepare_object
 
     overrides = load_table_file(table_file) if table_file else None
-    files = find_release_files(root)
-    ids = sorted({read_release_file(p)["object_ID"] for p in files})
+    docs = [(p, read_release_file(p)) for p in find_release_files(root)]
+    if not docs:
+        raise ReleaseFormatError(f"{root}: no .json files; point at the released dataset's folder")
+    ids = sorted({d["object_ID"] for _, d in docs})
     sources = select_objects(list_objects(cfg.run.objects, cfg.run.object_format, cfg.objects.scale),
-                             ids, cfg.run.objects) if ids else []
+                             ids, cfg.run.objects)
     objects = {s.id: prepare_object(s, cfg.objects) for s in sources}
-    pairs = read_release(root, {k: o.com for k, o in objects.items()}, quat_order, overrides)
+    pairs = read_release(root, {k: o.com for k, o in objects.items()}, quat_order, overrides, docs)
     result = ImportResult()
     written = []
     for pair in pairs:
