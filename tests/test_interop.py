@@ -273,3 +273,59 @@ def test_export_scene_loads_in_mujoco_and_reproduces_the_label(relabelled):
         assert (moved < 0.02) == held, (i, moved)
     r = CliRunner().invoke(cli, ["export-scene", str(shard), "--index", "9", "--out", str(relabelled / "x.xml")])
     assert r.exit_code == 2 and "--index 9 is out of range" in r.output
+
+
+def test_shards_are_portable_to_another_machine(tmp_path, monkeypatch):
+    """No path of the writing machine in a shard (its stored config aside); with the object set
+    copied elsewhere and named in $MGG_OBJECT_SETS, mgg label re-labels the copied run."""
+    import shutil
+
+    import h5py
+    import trimesh
+
+    from mgg.cli.main import cli
+
+    gso = tmp_path / "machine_a" / "gso"
+    model = gso / "Wooden_Block" / "meshes"
+    model.mkdir(parents=True)
+    trimesh.creation.box(extents=(0.05, 0.05, 0.05)).export(model / "model.obj")
+    _write_release(tmp_path / "release", _palm_poses(3))
+    rel = tmp_path / "release" / "pair.json"
+    rel.write_text(rel.read_text().replace('"cube_5cm"', '"Wooden_Block"'))
+    (tmp_path / "cfg.toml").write_text(f'[objects]\ncache_dir = "{tmp_path / "cache"}"\n'
+                                       f'[disturbance]\nenabled = false\n')
+    run_a = tmp_path / "machine_a" / "run"
+    r = CliRunner().invoke(cli, ["import", "mgg-json", str(tmp_path / "release"), "--out", str(run_a),
+                                 "--objects", str(gso), "--config", str(tmp_path / "cfg.toml")])
+    assert r.exit_code == 0, r.output
+    r = CliRunner().invoke(cli, ["label", str(run_a), "--out", str(run_a / "mujoco"), "--jobs", "1",
+                                 "--no-progress"])
+    assert r.exit_code == 0, r.output
+    written = sorted(run_a.rglob("*.h5"))
+    assert len(written) == 3
+
+    def strings(f):
+        out = [str(v) for k, v in f.attrs.items() if k != "config"]
+        f.visititems(lambda name, ds: out.extend(
+            [str(x) for x in np.atleast_1d(ds.asstr()[()])] if isinstance(ds, h5py.Dataset)
+            and ds.dtype.kind == "O" else []))
+        return out
+
+    for p in written:
+        with h5py.File(p) as f:
+            assert not [s for s in strings(f) if str(tmp_path) in s], p
+            assert f["object/source_file"].asstr()[()] == "Wooden_Block/meshes/model.obj"
+    # machine B: the run and the set copied elsewhere, machine A's folders gone
+    shutil.copytree(tmp_path / "machine_a", tmp_path / "machine_b")
+    shutil.rmtree(tmp_path / "machine_a")
+    monkeypatch.setenv("MGG_OBJECT_SETS", str(tmp_path / "machine_b"))
+    run_b = tmp_path / "machine_b" / "run"
+    r = CliRunner().invoke(cli, ["label", str(run_b), "--out", str(tmp_path / "relabel_b"), "--jobs", "1",
+                                 "--no-progress"])
+    assert r.exit_code == 0, r.output
+    from mgg.io.shards import read_shard
+
+    a = read_shard(run_b / "mujoco/label/franka/Wooden_Block.h5")
+    b = read_shard(tmp_path / "relabel_b/label/franka/Wooden_Block.h5")
+    assert np.array_equal(a.grasps["fall_time"], b.grasps["fall_time"])
+    assert a.object["content_hash"] == b.object["content_hash"]
