@@ -86,6 +86,7 @@ def test_spec_release_table_writes_back(tmp_path):
 
 
 def test_import_writes_generate_and_label_shards_in_mggs_frames(tmp_path, cfg):
+    from mgg.errors import MggError
     from mgg.interop.mgg_json import import_release
     from mgg.io.shards import read_shard
 
@@ -106,6 +107,9 @@ def test_import_writes_generate_and_label_shards_in_mggs_frames(tmp_path, cfg):
     assert lab.grasps["rank"][0] == 0 and lab.attrs["release_gripper"] == "franka_panda"
     assert np.isclose(lab.attrs["release_physics_dt"], 1 / 120)
     assert lab.grasps["release_fall_time"].dtype == np.float64
+    with pytest.raises(MggError, match="cube_5cm.h5 exists; import into a new folder or pass --force"):
+        import_release(tmp_path / "release", tmp_path / "run", cfg)
+    assert import_release(tmp_path / "release", tmp_path / "run", cfg, force=True).pairs
 
 
 def test_joint_sign_convention_of_the_table(tmp_path, cfg):
@@ -217,6 +221,8 @@ def test_relabel_keeps_the_release_labels_and_compare_prints_both(relabelled):
     assert d.grasps["status"][4] == "no_contact" and d.grasps["fall_time"][4] == -1.0
     r = CliRunner().invoke(cli, ["import", "compare", str(relabelled / "relabel")])
     assert r.exit_code == 0, r.output
+    r2 = CliRunner().invoke(cli, ["import", "compare", str(relabelled / "run")])  # not re-labelled
+    assert r2.exit_code == 2 and "no re-labelled imported shards" in r2.output
     # release: 3 of 5 held, mgg: 4 of 5; they agree on rows 0 and 1
     line = next(x for x in r.output.splitlines() if x.startswith("franka"))
     assert line.split() == ["franka", "5", "60.00", "80.00", "40.00"]

@@ -69,8 +69,9 @@ def import_compare(run: Path) -> None:
     shards = sorted(p for p in base.rglob("*.h5") if not p.name.startswith("."))
     rows = compare_release(shards)
     if not rows:
-        raise MggError(f"{run}: no label shards carrying release_fall_time; import with "
-                       f"`mgg import mgg-json`, then `mgg label`")
+        raise MggError(f"{run}: no re-labelled imported shards (label shards with release_fall_time "
+                       f"written by mgg label); import with `mgg import mgg-json DIR --out RUN`, then "
+                       f"`mgg label RUN --out NEW` and compare NEW")
     click.echo(f"{'gripper':<12} {'grasps':>8} {'release >3s %':>14} {'mgg >3s %':>10} {'agree %':>8}")
     for r in rows:
         click.echo(f"{r['gripper']:<12} {r['grasps']:>8} {r['release_held']:>14.2f} {r['mgg_held']:>10.2f} "

@@ -372,7 +372,6 @@ def import_release(root: str | os.PathLike, out_dir: str | os.PathLike, cfg: Any
     ``out_dir/label/<g>/<o>.h5`` are written; existing shards are refused unless ``force``.
     Everything is read and checked before the first shard is written.
     """
-    from mgg.errors import OutputError
     from mgg.grippers.registry import get_gripper
     from mgg.io.shards import shard_path, write_shard
     from mgg.objects.loaders import list_objects, select_objects
@@ -395,7 +394,7 @@ def import_release(root: str | os.PathLike, out_dir: str | os.PathLike, cfg: Any
         for data in (gen, lab):
             path = shard_path(out_dir, data.stage, data.gripper, data.object_id)
             if path.exists() and not force:
-                raise OutputError(out_dir, f"{path} exists; import into a new folder or pass --force")
+                raise MggError(f"{path} exists; import into a new folder or pass --force")
             written.append((path, data))
         result.pairs.append((pair.gripper, pair.object_id, len(pair.palm_poses)))
     for path, data in written:
@@ -408,13 +407,15 @@ def import_release(root: str | os.PathLike, out_dir: str | os.PathLike, cfg: Any
 
 def compare_release(shards: Iterable[str | os.PathLike], test_time: float = 3.0) -> list[dict[str, Any]]:
     """Per gripper, the release's labels against mgg's for label shards that carry both
-    (``release_fall_time`` beside ``fall_time``): grasps, % held by each, agreement on held."""
+    (``release_fall_time`` beside the ``fall_time`` of ``mgg label``): grasps, % held by each,
+    agreement on held. An imported shard not re-labelled (its labels are the release's) is
+    left out."""
     from mgg.io.shards import read_shard
 
     acc: dict[str, list[np.ndarray]] = {}
     for p in shards:
         d = read_shard(p, fields=["fall_time", "release_fall_time"])
-        if "release_fall_time" not in d.grasps:
+        if "release_fall_time" not in d.grasps or "label_runtime_s" not in d.attrs:
             continue
         r, m = d.grasps["release_fall_time"], d.grasps["fall_time"]
         keep = np.isfinite(r)

@@ -126,14 +126,17 @@ def _coacd_within(verts: np.ndarray, faces: np.ndarray, kwargs: dict, cpu_budget
     import subprocess
 
     payload = pickle.dumps((verts, faces, kwargs, float(cpu_budget)))
-    wall = 10.0 * cpu_budget + 60.0  # only a guard against a child that hangs without CPU
+    # a guard against a child that hangs without using CPU (and the limit where the operating
+    # system has no CPU limit)
+    wall = 10.0 * cpu_budget + 60.0
     try:
         proc = subprocess.run([sys.executable, "-m", "mgg.objects.decompose"], input=payload,
                               capture_output=True, timeout=wall, check=False)
     except subprocess.TimeoutExpired:
         return None
     if proc.returncode != 0:
-        if proc.returncode in (-signal.SIGXCPU, -signal.SIGKILL, 128 + signal.SIGXCPU):
+        xcpu = getattr(signal, "SIGXCPU", None)
+        if xcpu is not None and proc.returncode in (-xcpu, -signal.SIGKILL, 128 + xcpu):
             return None
         tail = proc.stderr.decode(errors="replace").strip().splitlines()[-1:] or ["no message"]
         raise MeshError(f"CoACD's process failed (exit {proc.returncode}: {tail[0]})")
@@ -270,13 +273,17 @@ def _child() -> None:
     """``python -m mgg.objects.decompose``: CoACD on a pickled (verts, faces, kwargs, budget)
     from stdin under a CPU-time limit; the pickled parts (or error) to stdout."""
     import pickle
-    import resource
 
     verts, faces, kwargs, budget = pickle.loads(sys.stdin.buffer.read())
-    used = sum(resource.getrusage(resource.RUSAGE_SELF)[:2])
-    soft = int(math.ceil(used + budget))
-    _, hard = resource.getrlimit(resource.RLIMIT_CPU)
-    resource.setrlimit(resource.RLIMIT_CPU, (soft, hard if hard == resource.RLIM_INFINITY else max(soft, hard)))
+    try:
+        import resource
+    except ImportError:  # not POSIX: the parent's wall-clock guard is the only limit
+        resource = None
+    if resource is not None:
+        used = sum(resource.getrusage(resource.RUSAGE_SELF)[:2])
+        soft = int(math.ceil(used + budget))
+        _, hard = resource.getrlimit(resource.RLIMIT_CPU)
+        resource.setrlimit(resource.RLIMIT_CPU, (soft, hard if hard == resource.RLIM_INFINITY else max(soft, hard)))
     try:
         out = ("ok", _run_coacd(verts, faces, kwargs))
     except MeshError as e:
