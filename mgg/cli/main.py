@@ -20,6 +20,8 @@ class MggGroup(click.Group):
             return super().invoke(ctx)
         except MggError as e:
             _fail(str(e), 2)
+        except BrokenPipeError:  # `mgg ... | head`: the reader left; nothing to say
+            sys.exit(1)
         except OSError as e:  # a read-only or full file system, a permission, a missing file
             _fail(_os_error_line(e), 1)
 
