@@ -137,7 +137,7 @@ def _inputs(w: Path, gen: Path, lab: Path) -> None:
     (w / "out").mkdir()
     (w / "out" / "pwned.h5").write_text("a file the user keeps\n")
 
-    for name, src in (("corrupt_lab", lab), ("corrupt_gen", gen)):
+    for name, src in (("corrupt_lab", lab), ("corrupt_gen", gen), ("corrupt_tr", w / "tr")):
         shutil.copytree(src, w / name)
         for p in (w / name).rglob("*.h5"):
             _flip(p)
@@ -162,6 +162,9 @@ def world(tmp_path_factory) -> World:
             "--jobs", "1", "--out", str(gen), "--no-progress", timeout=300)
     assert r.returncode == 0, r.stderr
     r = mgg(w, "label", str(gen), "--out", str(lab), "--jobs", "1", "--no-progress", timeout=300)
+    assert r.returncode == 0, r.stderr
+    r = mgg(w, "transfer", str(lab), "--out", str(w / "tr"), "--jobs", "1", "--min-fall-time", "0",
+            "--no-progress", timeout=300)
     assert r.returncode == 0, r.stderr
     _inputs(w, gen, lab)
     world = World(w, gen, lab)
@@ -251,6 +254,7 @@ CASES = [
     ("show-index-out-of-range", ["show", "{w}/lab/label/franka/cube_5cm.h5", "--index", "99", "--out",
                                  "{w}/g.png"], "99 is out of range", ""),
     ("transfer-corrupt-label", ["transfer", "{w}/corrupt_lab", "--out", "{w}/new"], "corrupt shard", ""),
+    ("transfer-matrix-corrupt", ["transfer-matrix", "{w}/corrupt_tr"], "corrupt shard", ""),
     ("transfer-nothing-held", ["transfer", "{w}/lab", "--out", "{w}/new", "--min-fall-time", "5"],
      "nothing to transfer", ""),
     ("other-config-in-folder", ["generate", "--grippers", "franka", "--objects", "{w}/cube_set",
