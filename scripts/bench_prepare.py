@@ -9,9 +9,9 @@ the script prints, per mesh, its faces, the mesh-to-hull volume ratio, the CPU s
 whole preparation (this process and its children: CoACD may run in a child), the convex parts,
 and the parts' volume against the mesh's (sum of the parts, overlaps counted twice).
 
-    python scripts/bench_prepare.py                      # the config's settings (default.toml)
-    python scripts/bench_prepare.py --convex-ratio 0.995 # the old rule: CoACD unless within 0.5 %
-    python scripts/bench_prepare.py --ratios             # hull ratios of the built-in set too
+    python scripts/bench_prepare.py             # the config's settings (configs/default.toml)
+    python scripts/bench_prepare.py --compare   # and, in the same run, the rules before (baseline)
+    python scripts/bench_prepare.py --ratios    # hull ratios of the built-in set too
 
 Targets: near-convex <= 5 CPU-s and <= 2 parts; concave <= 60 CPU-s; volume within 5 %.
 """
@@ -121,6 +121,49 @@ def _parts_volume(parts) -> float:
     return float(sum(trimesh.Trimesh(p.vertices, p.faces).volume for p in parts))
 
 
+def _before_rules():
+    """A context in which preparation follows the rules before convex_ratio and the CoACD
+    budget: CoACD unless the mesh is within 0.5 % of its hull, vertex-clustering
+    simplification, CoACD's own preprocessing (its voxel remeshing of a non-manifold input),
+    in this process, no refinement. Restored by patching mgg.objects.decompose."""
+    import contextlib
+
+    import mgg.objects.decompose as dec
+
+    @contextlib.contextmanager
+    def patched():
+        run, simplify = dec._run_coacd, dec.manifold_simplify
+        dec.manifold_simplify = lambda *a, **k: None
+        dec._run_coacd = lambda v, f, kw: run(v, f, {**kw, "preprocess_mode": "auto"})
+        try:
+            yield
+        finally:
+            dec._run_coacd, dec.manifold_simplify = run, simplify
+
+    return patched()
+
+
+def _prepare(path: Path, name: str, oc) -> tuple[float, int, float, str]:
+    """(CPU s, parts, volume error %, method) of preparing one mesh from scratch."""
+    from mgg.objects.loaders import ObjectSource
+    from mgg.objects.prepare import prepare_object
+
+    t0 = _cpu()
+    obj = prepare_object(ObjectSource(name, name, path), dataclasses.replace(oc), use_cache=False)
+    cpu = _cpu() - t0
+    err = 100.0 * (_parts_volume(obj.parts) - obj.volume) / obj.volume
+    method = obj.decomposition.get("method", "?") + (
+        f" ({obj.decomposition['fallback']})" if "fallback" in obj.decomposition else "")
+    return cpu, len(obj.parts), err, method
+
+
+def _verdict(kind: str, cpu: float, parts: int, err: float) -> str:
+    if kind == "near-convex":
+        ok = cpu <= 5.0 and parts <= 2 and abs(err) <= 5.0
+        return f"<= 5 CPU-s, <= 2 parts, 5 %: {'met' if ok else 'MISSED'}"
+    return f"<= 60 CPU-s, 5 %: {'met' if cpu <= 60.0 and abs(err) <= 5.0 else 'MISSED'}"
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--config", default="default", help="config whose [objects] settings to use")
@@ -128,19 +171,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--budget", type=float, default=None, help="objects.coacd_time_budget [CPU s]")
     ap.add_argument("--max-volume-error", type=float, default=None,
                     help="objects.coacd_max_volume_error (refine parts this much larger than the mesh)")
+    ap.add_argument("--compare", action="store_true",
+                    help="also prepare each mesh by the rules before (the baseline), in this run")
     ap.add_argument("--only", default="", help="comma-separated mesh names")
     ap.add_argument("--ratios", action="store_true", help="also print the built-in set's hull ratios")
     args = ap.parse_args(argv)
 
     from mgg.config import load_config, override
-    from mgg.objects.loaders import ObjectSource, list_objects, load_mesh
-    from mgg.objects.prepare import prepare_object, repair_mesh
+    from mgg.objects.loaders import list_objects, load_mesh
+    from mgg.objects.prepare import repair_mesh
 
     with tempfile.TemporaryDirectory() as tmp:
         cfg = override(load_config(args.config), objects__cache_dir=tmp,
                        objects__convex_ratio=args.convex_ratio, objects__coacd_time_budget=args.budget,
                        objects__coacd_max_volume_error=args.max_volume_error)
         oc = cfg.objects
+        before = dataclasses.replace(oc, convex_ratio=0.995, coacd_time_budget=0.0, coacd_max_volume_error=0.0)
         print(f"objects: convex_ratio {oc.convex_ratio}, CoACD threshold {oc.coacd_threshold}, max parts "
               f"{oc.coacd_max_parts}, face budget {oc.coacd_face_budget}, mcts iterations "
               f"{oc.coacd_mcts_iterations}, time budget {oc.coacd_time_budget} CPU s, refine above "
@@ -151,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"  built-in {s.id:<12} hull ratio {m.volume / m.convex_hull.volume:.4f}")
         rng = np.random.default_rng(0)
         names = [n for n in MESHES if not args.only or n in args.only.split(",")]
-        print(f"{'mesh':<11} {'kind':<11} {'faces':>6} {'ratio':>6} {'CPU s':>7} {'parts':>5} "
+        print(f"{'mesh':<11} {'rules':<6} {'kind':<11} {'faces':>6} {'ratio':>6} {'CPU s':>7} {'parts':>5} "
               f"{'vol err %':>9}  method  target")
         for name in MESHES:
             kind, make = MESHES[name]
@@ -160,22 +206,17 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             path = Path(tmp) / f"{name}.stl"
             mesh.export(path)
-            source = ObjectSource(name, name, path)
             ratio = float(mesh.volume / mesh.convex_hull.volume)
-            t0 = _cpu()
-            obj = prepare_object(source, dataclasses.replace(oc), use_cache=False)
-            cpu = _cpu() - t0
-            err = 100.0 * (_parts_volume(obj.parts) - obj.volume) / obj.volume
-            if kind == "near-convex":
-                ok = cpu <= 5.0 and len(obj.parts) <= 2 and abs(err) <= 5.0
-                target = "<= 5 CPU-s, <= 2 parts, 5 %"
-            else:
-                ok = cpu <= 60.0 and abs(err) <= 5.0
-                target = "<= 60 CPU-s, 5 %"
-            method = obj.decomposition.get("method", "?") + (
-                f" ({obj.decomposition['fallback']})" if "fallback" in obj.decomposition else "")
-            print(f"{name:<11} {kind:<11} {len(mesh.faces):>6} {ratio:>6.3f} {cpu:>7.1f} {len(obj.parts):>5} "
-                  f"{err:>9.1f}  {method}  {target}: {'met' if ok else 'MISSED'}")
+            rows = []
+            if args.compare:
+                with _before_rules():
+                    rows.append(("before", _prepare(path, name, before)))
+            rows.append(("now", _prepare(path, name, oc)))
+            for rules, (cpu, parts, err, method) in rows:
+                print(f"{name:<11} {rules:<6} {kind:<11} {len(mesh.faces):>6} {ratio:>6.3f} {cpu:>7.1f} "
+                      f"{parts:>5} {err:>9.1f}  {method}  {_verdict(kind, cpu, parts, err)}")
+            if len(rows) == 2:
+                print(f"{name:<11} CPU before / now: {rows[0][1][0] / max(rows[1][1][0], 1e-9):.1f}x")
             sys.stdout.flush()
     return 0
 
