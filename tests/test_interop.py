@@ -335,3 +335,26 @@ def test_shards_are_portable_to_another_machine(tmp_path, monkeypatch):
     b = read_shard(tmp_path / "relabel_b/label/franka/Wooden_Block.h5")
     assert np.array_equal(a.grasps["fall_time"], b.grasps["fall_time"])
     assert a.object["content_hash"] == b.object["content_hash"]
+
+
+def test_export_transfer_shards_and_bad_requests(tmp_path, shard_factory):
+    """--stage transfer exports transfer shards; a run without shards of the stage, or a
+    generate shard given to export-scene, is one clear error."""
+    from mgg.cli.main import cli
+    from mgg.io.shards import shard_path, write_shard
+
+    data = shard_factory(stage="transfer", object_id="box_5cm", n=5)
+    write_shard(shard_path(tmp_path / "run", "transfer", "franka", "box_5cm"), data)
+    r = CliRunner().invoke(cli, ["export", str(tmp_path / "run"), "--format", "npz", "--stage", "transfer",
+                                 "--out", str(tmp_path / "out")])
+    assert r.exit_code == 0, r.output
+    with np.load(tmp_path / "out/franka/box_5cm.npz") as z:
+        held = data.grasps["fall_time"] >= 3.0
+        assert list(z["success"]) == list(held.astype(int))
+        assert z["transforms"].shape == (5, 4, 4) and str(z["stage"]) == "transfer"
+    r = CliRunner().invoke(cli, ["export", str(tmp_path / "run"), "--format", "acronym", "--out", str(tmp_path / "o2")])
+    assert r.exit_code == 2 and "no label shards to export" in r.output
+    gen = write_shard(shard_path(tmp_path / "run", "generate", "franka", "box_5cm"), shard_factory())
+    r = CliRunner().invoke(cli, ["export-scene", str(gen), "--index", "0", "--out", str(tmp_path / "s.xml")])
+    assert r.exit_code == 2 and "export-scene needs a label or transfer shard" in r.output
+    assert not (tmp_path / "s.xml").exists()

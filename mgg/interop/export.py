@@ -33,8 +33,20 @@ FORMATS = ("acronym", "npz")
 
 
 def _shards(run_dir: Path, stage: str) -> list[Path]:
-    base = run_dir / stage if (run_dir / stage).is_dir() else run_dir
-    return sorted(p for p in base.rglob("*.h5") if not p.name.startswith("."))
+    """The ``stage`` shards of a run folder (``run_dir/<stage>/...``) or of a folder of shards."""
+    from mgg.io.shards import open_checked
+
+    if (run_dir / stage).is_dir():
+        return sorted(p for p in (run_dir / stage).rglob("*.h5") if not p.name.startswith("."))
+    out = []
+    for p in sorted(run_dir.rglob("*.h5")):
+        if p.name.startswith(".") or any(part in ("generate", "label", "transfer") and part != stage
+                                         for part in p.relative_to(run_dir).parts[:-1]):
+            continue
+        with open_checked(p) as f:
+            if str(f.attrs["stage"]) == stage:
+                out.append(p)
+    return out
 
 
 def _object_file(record: dict[str, Any]) -> str:
