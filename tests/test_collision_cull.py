@@ -55,6 +55,25 @@ def test_culled_parts_test_equals_brute_force():
     np.testing.assert_allclose(parts.penetration(samples, T, geom_mask=mask), ref * mask, atol=1e-12)
 
 
+def test_many_faced_part_culled_by_its_coarse_polytope_equals_brute_force():
+    """A scanned-looking part (a noisy sphere: hundreds of face planes) is culled by a few
+    spread planes first; the result is still exactly the brute-force one."""
+    rng = np.random.default_rng(5)
+    d = rng.normal(size=(600, 3))
+    pts = 0.03 * d / np.linalg.norm(d, axis=1, keepdims=True) * (1 + 0.02 * rng.normal(size=(600, 1)))
+    parts = ConvexParts([pts])
+    assert len(parts.part_planes[0]) > 400 and parts._coarse[0] is not None
+    samples = GripperSamples([("box", [0.01, 0.015, 0.004]), ("capsule", [0.006, 0.012, 0])], spacing=0.003)
+    b, g = 80, len(samples)
+    T = np.tile(np.eye(4), (b, g, 1, 1))
+    T[:, :, :3, :3] = random_rotations(rng, b * g).reshape(b, g, 3, 3)
+    T[:, :, :3, 3] = rng.uniform(-0.05, 0.05, size=(b, g, 3))
+    pen = parts.penetration(samples, T)
+    ref = _brute_force(parts, samples, T)
+    assert (ref > 0).sum() > 20 and (ref == 0).sum() > 20
+    np.testing.assert_allclose(pen, ref, rtol=0, atol=1e-12)
+
+
 def test_rigid_apply_is_the_transform():
     rng = np.random.default_rng(0)
     R = random_rotations(rng, 5)

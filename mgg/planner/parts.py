@@ -27,6 +27,8 @@ log = logging.getLogger(__name__)
 _CULL_TOL = 1e-9
 #: floats per block of plane evaluations (bounds the temporary arrays)
 _BLOCK = 1 << 20
+#: planes of the coarse polytope that culls before a many-faced part's full plane set
+_COARSE_PLANES = 64
 #: most surface points per chunk of the reverse test
 _CHUNK = 16
 
@@ -94,6 +96,11 @@ class ConvexParts:
         for k, pl in enumerate(planes):
             self.planes[k, : len(pl)] = pl
         self.part_planes = planes  # list of (F_k, 4)
+        # a few well-spread face planes of each many-faced part (a scanned mesh's part has
+        # thousands): a point or sphere outside one of them is outside the part, so they cull
+        # before the full set is evaluated (the results are the same)
+        self._coarse = [_spread_planes(pl, _COARSE_PLANES) if len(pl) > 2 * _COARSE_PLANES else None
+                        for pl in planes]
         self._normals = [np.ascontiguousarray(p[:, :3].T) for p in planes]  # (3, F_k)
         self.lo = np.array([x.min(axis=0) for x in surface])  # (K, 3) part bounding boxes
         self.hi = np.array([x.max(axis=0) for x in surface])
@@ -206,11 +213,16 @@ class ConvexParts:
     def _inside_planes(self, x: np.ndarray, k: int, slack: np.ndarray) -> np.ndarray:
         """(N,) bool: points x (N, 3) within ``slack`` (N,) of every face plane of part k."""
         n, c = self._normals[k], self.part_planes[k][:, 3]
-        out = np.empty(len(x), dtype=bool)
+        out = np.zeros(len(x), dtype=bool)
+        cand = np.arange(len(x))
+        if self._coarse[k] is not None:
+            pc = self._coarse[k]
+            cand = np.flatnonzero((x @ pc[:, :3].T + pc[:, 3]).max(axis=1) <= slack)
         step = max(1, _BLOCK // len(c))
-        for i in range(0, len(x), step):
-            v = x[i: i + step] @ n + c
-            out[i: i + step] = v.max(axis=1) <= slack[i: i + step]
+        for i in range(0, len(cand), step):
+            sub = cand[i: i + step]
+            v = x[sub] @ n + c
+            out[sub] = v.max(axis=1) <= slack[sub]
         return out
 
     def _forward(self, samples, T, rows, ks, pair, part, pen) -> None:
@@ -246,6 +258,9 @@ class ConvexParts:
             if len(inbox) == 0:
                 continue
             pl = self.part_planes[k]
+            if self._coarse[k] is not None:
+                pc = self._coarse[k]
+                inbox = inbox[(pts[inbox] @ pc[:, :3].T + pc[:, 3]).max(axis=1) < 0.0]
             step = max(1, _BLOCK // len(pl))
             for i in range(0, len(inbox), step):
                 sub = inbox[i: i + step]
@@ -311,6 +326,19 @@ class ConvexParts:
             if inside.any():
                 w = hp[s[inside]]
                 np.maximum.at(pen, (rows[w], ks[w]), -sd[inside])
+
+
+def _spread_planes(planes: np.ndarray, k: int) -> np.ndarray:
+    """k of the planes (F, 4) whose unit normals are spread over the sphere (farthest-point
+    picks from the first), (k, 4)."""
+    n = planes[:, :3]
+    pick = [0]
+    near = n @ n[0]  # cosine to the nearest pick so far
+    for _ in range(k - 1):
+        j = int(np.argmin(near))
+        pick.append(j)
+        near = np.maximum(near, n @ n[j])
+    return planes[np.sort(pick)]
 
 
 def _groups(labels: np.ndarray, n: int):
