@@ -62,7 +62,7 @@ def test_many_faced_part_culled_by_its_coarse_polytope_equals_brute_force():
     d = rng.normal(size=(600, 3))
     pts = 0.03 * d / np.linalg.norm(d, axis=1, keepdims=True) * (1 + 0.02 * rng.normal(size=(600, 1)))
     parts = ConvexParts([pts])
-    assert len(parts.part_planes[0]) > 400 and parts._coarse[0] is not None
+    assert len(parts.part_planes[0]) > 400 and parts._coarse[0]
     samples = GripperSamples([("box", [0.01, 0.015, 0.004]), ("capsule", [0.006, 0.012, 0])], spacing=0.003)
     b, g = 80, len(samples)
     T = np.tile(np.eye(4), (b, g, 1, 1))

@@ -27,8 +27,9 @@ log = logging.getLogger(__name__)
 _CULL_TOL = 1e-9
 #: floats per block of plane evaluations (bounds the temporary arrays)
 _BLOCK = 1 << 20
-#: planes of the coarse polytope that culls before a many-faced part's full plane set
-_COARSE_PLANES = 64
+#: planes of the coarse polytopes that cull, one after the other, before a many-faced part's
+#: full plane set (a level is used where the part has more than twice its planes)
+_COARSE_PLANES = (64, 512)
 #: most surface points per chunk of the reverse test
 _CHUNK = 16
 
@@ -99,7 +100,7 @@ class ConvexParts:
         # a few well-spread face planes of each many-faced part (a scanned mesh's part has
         # thousands): a point or sphere outside one of them is outside the part, so they cull
         # before the full set is evaluated (the results are the same)
-        self._coarse = [_spread_planes(pl, _COARSE_PLANES) if len(pl) > 2 * _COARSE_PLANES else None
+        self._coarse = [[_spread_planes(pl, m) for m in _COARSE_PLANES if len(pl) > 2 * m]
                         for pl in planes]
         self._normals = [np.ascontiguousarray(p[:, :3].T) for p in planes]  # (3, F_k)
         self.lo = np.array([x.min(axis=0) for x in surface])  # (K, 3) part bounding boxes
@@ -215,9 +216,8 @@ class ConvexParts:
         n, c = self._normals[k], self.part_planes[k][:, 3]
         out = np.zeros(len(x), dtype=bool)
         cand = np.arange(len(x))
-        if self._coarse[k] is not None:
-            pc = self._coarse[k]
-            cand = np.flatnonzero((x @ pc[:, :3].T + pc[:, 3]).max(axis=1) <= slack)
+        for pc in self._coarse[k]:
+            cand = cand[(x[cand] @ pc[:, :3].T + pc[:, 3]).max(axis=1) <= slack[cand]]
         step = max(1, _BLOCK // len(c))
         for i in range(0, len(cand), step):
             sub = cand[i: i + step]
@@ -258,8 +258,7 @@ class ConvexParts:
             if len(inbox) == 0:
                 continue
             pl = self.part_planes[k]
-            if self._coarse[k] is not None:
-                pc = self._coarse[k]
+            for pc in self._coarse[k]:
                 inbox = inbox[(pts[inbox] @ pc[:, :3].T + pc[:, 3]).max(axis=1) < 0.0]
             step = max(1, _BLOCK // len(pl))
             for i in range(0, len(inbox), step):
