@@ -234,8 +234,10 @@ class SimulationConfig:
     #   (the fingers balance it) before gravity acts
     free_when_blocked: bool = True  # fingers stopped by the held object short of the contact
     #   threshold (a mirrored gripper off-centre): let the object float, weightless, until it is reached
-    contact_mass: float = 0.01  # [kg] object contacts are as stiff in force terms as this mass's
-    #   at a 2-timestep time constant (heavier: time constant x sqrt(mass / contact_mass)); 0: off
+    contact_mass: float = 0.0  # [kg] > 0: object contacts as stiff in force terms as this mass's
+    #   at a 2-timestep time constant (heavier: time constant x sqrt(mass / contact_mass); lighter:
+    #   a higher impedance, scene.contact_solimp); 0 (default, measured in the README): the same
+    #   acceleration stiffness for every mass
     transfer_release: Literal["closed", "threshold"] = "closed"  # transfer: gravity acts once
     #   the hand has finished closing (the transfer threshold met and every actuator's joint at its
     #   target or stopped, for settle_time); "threshold": the released code's, settle_time after
@@ -290,10 +292,18 @@ class DisturbanceConfig:
     enabled: bool = True
     rate: float = 200.0  # [N/s] force ramp
     cap: float = 150.0  # [N] largest force tried per direction
+    # the force held is the one at the slip's onset: the last step the object moved slower than
+    # onset_speed and turned slower than onset_turn_speed before it slipped (the slip is seen
+    # 2 cm or 5 degrees later, by when the ramp has grown more on a heavier, slower object);
+    # an object never that still (still swinging) or onset_speed 0: the force when it is seen
+    onset_speed: float = 0.01  # [m/s]
+    onset_turn_speed: float = 0.2  # [rad/s]
 
     def validate(self) -> None:
         _check_range("disturbance", "rate", self.rate, 0, None, lo_open=True)
         _check_range("disturbance", "cap", self.cap, 0, 1e5, lo_open=True)
+        _check_range("disturbance", "onset_speed", self.onset_speed, 0, None)
+        _check_range("disturbance", "onset_turn_speed", self.onset_turn_speed, 0, None)
 
 
 @dataclass(frozen=True, kw_only=True)

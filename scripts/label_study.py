@@ -83,7 +83,7 @@ def main() -> None:
           f"{'held/not agree':>14s} {'status agree':>12s} {'cpu ref':>8s} {'cpu var':>8s}")
     sweep_rows = []
     for g, o, d in shards(args.generate_dir, args.grippers.split(","), args.objects.split(",")):
-        n = args.n or d.num_grasps
+        n = min(args.n or d.num_grasps, d.num_grasps)
         poses, joints = d.grasps["pose"][:n], d.grasps["joints"][:n]
         gripper = get_gripper(g)
         ref, _, c_ref = label(gripper, o, poses, joints, cfg, args.jobs)

@@ -66,9 +66,7 @@ def test_centred_box_holds_3s(franka):
     assert r.slip_time == -1.0
     assert r.n_contact_links == 2
     # fingers stopped at the box faces (25 mm each), within a millimetre of soft contact
-    # the pads meet the cube's faces, less the soft contact's depth under the squeeze (about
-    # 1.7 mm at the contacts' force stiffness, simulation.contact_mass)
-    np.testing.assert_allclose(r.contact_joints, [BOX / 2, BOX / 2], atol=2e-3)
+    np.testing.assert_allclose(r.contact_joints, [BOX / 2, BOX / 2], atol=1.5e-3)
     assert r.penetration == 0.0
 
 
@@ -119,9 +117,7 @@ def test_off_centre_pinch_floats_the_blocked_object(franka):
     assert r.status == "partial_contact" and r.n_contact_links == 1
     r = one(build_scene(franka, obj), pose)
     assert r.status == "held" and r.n_contact_links == 2
-    # the pads meet the cube's faces, less the soft contact's depth under the squeeze (about
-    # 1.7 mm at the contacts' force stiffness, simulation.contact_mass)
-    np.testing.assert_allclose(r.contact_joints, [BOX / 2, BOX / 2], atol=2e-3)
+    np.testing.assert_allclose(r.contact_joints, [BOX / 2, BOX / 2], atol=1.5e-3)
 
 
 def test_palm_normal_along_gravity(franka):

@@ -246,7 +246,7 @@ def test_allegro_two_link_pinch_is_a_grasp_not_a_miss():
     allegro = get_gripper("allegro")
     cube = prepare_object(find_object("cube_5cm", scale=0.4), Config().objects)
     scene = build_scene(allegro, cube)
-    pose = np.array([[0.03, -0.02, -0.02, 1.0, 0.0, 0.0, 0.0]])
+    pose = np.array([[0.04, -0.02, -0.02, 1.0, 0.0, 0.0, 0.0]])
     assert scene.threshold == 2
     r = label_batch(scene, pose, None)
     assert r.status[0] == "held" and r.n_contact_links[0] == 2

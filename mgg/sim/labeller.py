@@ -28,8 +28,9 @@ paper) a disturbance test:
    object's centre of mass grows at ``rate`` along each of the palm frame's +-x, +-y, +-z in
    turn, the state restored before each, until the object slips (moves ``slip_distance``,
    turns ``slip_angle`` or loses contact for ``contact_loss_time``) or the force reaches
-   ``cap``. The largest force held per direction is ``disturbance``; their minimum
-   ``robustness``.
+   ``cap``. The largest force held per direction is ``disturbance``: the force at the slip's
+   onset (the last step the object was nearly still, ``onset_speed``, before the slip was
+   seen); their minimum ``robustness``.
 
 The ``transfer`` controller is the paper's: the gripper starts open (pre-shape joints, those
 without a closing target, at the given joints' values) and every driven joint closes; a joint
@@ -126,6 +127,7 @@ class _Slots:
         self.frozen = np.zeros((n, nu))  # its target from then on (its joint's value at the touch)
         self.direction = np.full(n, -1)  # disturbance direction, -1 outside that phase
         self.dist_start = np.zeros(n, dtype=np.int64)
+        self.onset = np.full(n, -1, dtype=np.int64)  # last disturbed step the object was still
         self.snapshot: list[Any] = [None] * n
         self.total = np.zeros(n, dtype=np.int64)  # every step simulated, all phases
 
@@ -137,6 +139,7 @@ class _Slots:
         self.step[s] = self.total[s] = self.max_links[s] = 0
         self.touched[s] = False
         self.freeze[s] = INF
+        self.onset[s] = -1
         self.snapshot[s] = None
 
 
@@ -475,6 +478,7 @@ class Labeller:
         sl.pos0[s], sl.quat0[s] = tr.qpos[i, -1, a:a + 3], tr.qpos[i, -1, a + 3:a + 7]
         sl.direction[s] = 0
         sl.lost_run[s] = 0
+        sl.onset[s] = -1
         sl.release[s] = sl.unweld[s] = -1  # no weld, no lift
 
     def _disturb(self, act: np.ndarray, steps: np.ndarray, tr: Trace, ku: np.ndarray) -> None:
@@ -490,15 +494,19 @@ class Labeller:
                         | (lost >= n.loss))
         ks = rules.first_true(slip | (valid & (np.arange(steps.shape[1]) >= ku[:, None])
                                       & (ku[:, None] != rules.NEVER)))
+        onset = self._onsets(act, k_rel, tr)  # (n, K) last still step at or before each step
         for i, s in enumerate(act):
             g, d = sl.grasp[s], sl.direction[s]
             if ks[i] != rules.NEVER:
                 k = int(k_rel[i, ks[i]]) - (int(lost[i, ks[i]]) - 1 if lost[i, ks[i]] >= n.loss else 0)
+                if self.dist.onset_speed > 0 and lost[i, ks[i]] < n.loss and onset[i, ks[i]] >= 0:
+                    k = min(k, int(onset[i, ks[i]]) + 1)  # the force of the last still step
                 held = min(self.dist.cap, max(0, k) * self.dt * self.dist.rate)
             elif k_rel[i, -1] >= n.cap - 1:
                 held = float(self.dist.cap)
             else:
                 sl.lost_run[s] = lost[i, -1]
+                sl.onset[s] = onset[i, -1]
                 continue
             self.res.disturbance[g, d] = held
             self.schedule[g]["disturb"].append(int(sl.step[s] - sl.dist_start[s]))
@@ -510,6 +518,18 @@ class Labeller:
             sl.step[s] = sl.dist_start[s]
             sl.direction[s] = d + 1
             sl.lost_run[s] = 0
+            sl.onset[s] = -1
+
+    def _onsets(self, act: np.ndarray, k_rel: np.ndarray, tr: Trace) -> np.ndarray:
+        """(n, K) the last disturbed step (k_rel) at or before each step at which the object
+        moved slower than ``onset_speed`` and turned slower than ``onset_turn_speed``; -1: none."""
+        b = self.scene.object_dof
+        v = tr.qvel[:, :, b:b + 3]
+        w = tr.qvel[:, :, b + 3:b + 6]
+        still = ((np.einsum("nki,nki->nk", v, v) < self.dist.onset_speed ** 2)
+                 & (np.einsum("nki,nki->nk", w, w) < self.dist.onset_turn_speed ** 2))
+        last = np.maximum.accumulate(np.where(still, k_rel, -1), axis=1)
+        return np.maximum(last, self.sl.onset[act][:, None])
 
     def _note(self, s: int, **extra: Any) -> None:
         sl = self.sl

@@ -58,6 +58,7 @@ _HOLD_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
 # constant of 2 timesteps and a high impedance keep finger penetration around a millimetre
 # against a 70 N servo with a heavy geared (armature) finger
 _CONTACT_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
+_MAX_IMPEDANCE = 0.9999  # MuJoCo's upper bound on solimp's d
 
 
 def _enums() -> dict[str, dict[Any, Any]]:
@@ -106,20 +107,37 @@ def constraint_solref(cfg: SimulationConfig) -> tuple[float, float]:
 
 
 def contact_solref(cfg: SimulationConfig, mass: float) -> tuple[float, float]:
-    """solref of the object's contacts: the same stiffness in force terms for every object.
-
-    MuJoCo's contact stiffness is an acceleration per unit of penetration, so under one force
-    a light object sinks, slides and turns more than a heavy one (a 12 g object 200 times more
-    than a 2.5 kg one), and a heavier object would resist a disturbance better. The time
-    constant grows as sqrt(mass / contact_mass) above ``contact_mass``: stiffness / mass is
-    constant, so a force deflects every object alike. Objects up to ``contact_mass`` keep
-    :func:`constraint_solref`'s 2-timestep constant, the stiffest that is stable; 0 turns the
-    scaling off.
-    """
+    """solref of the object's contacts (see :func:`contact_solimp`): the 2-timestep time
+    constant, times sqrt(mass / contact_mass) for an object heavier than ``contact_mass``."""
     tc, ratio = constraint_solref(cfg)
     if cfg.contact_mass > 0 and mass > cfg.contact_mass:
         tc *= math.sqrt(mass / cfg.contact_mass)
     return (tc, ratio)
+
+
+def contact_solimp(cfg: SimulationConfig, mass: float) -> tuple[float, ...]:
+    """solimp of the object's contacts: with :func:`contact_solref`, one stiffness in force
+    terms for every object.
+
+    MuJoCo's contacts are soft in acceleration terms: under one force, a light object sinks,
+    slides and turns more than a heavy one (a 12 g object 200 times more than a 2.5 kg one),
+    so a heavier object would resist a disturbance better. The depth under a force F is about
+    (1 - d) / d * F / (mass * k), with d the impedance and k the stiffness per unit mass
+    (1 / time constant^2). An object heavier than ``contact_mass`` gets a longer time constant
+    (k x contact_mass / mass); a lighter one a higher impedance ((1 - d) / d x mass /
+    contact_mass, at most 0.9999): both sink under a force as a ``contact_mass`` object does
+    at the 2-timestep constant, the stiffest that is stable. 0 turns the scaling off.
+    """
+    dmin, dmax, width, mid, power = _CONTACT_SOLIMP
+    if cfg.contact_mass > 0 and mass < cfg.contact_mass:
+        s = mass / cfg.contact_mass
+
+        def scaled(d: float) -> float:
+            r = (1.0 - d) / d * s
+            return min(1.0 / (1.0 + r), _MAX_IMPEDANCE)
+
+        dmin, dmax = scaled(dmin), scaled(dmax)
+    return (dmin, dmax, width, mid, power)
 
 
 
@@ -266,7 +284,7 @@ def _add_object_and_hold(spec: Any, obj: Any, sim: SimulationConfig, mu: float) 
         fr[0] = mu
         g.friction = fr
         g.solref = contact_solref(sim, float(obj.mass))
-        g.solimp = _CONTACT_SOLIMP
+        g.solimp = contact_solimp(sim, float(obj.mass))
     spec.worldbody.add_body(name=ANCHOR_BODY, mocap=True)
     weld = spec.add_equality(name=HOLD_WELD)
     weld.type = mujoco.mjtEq.mjEQ_WELD
