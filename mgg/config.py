@@ -292,11 +292,12 @@ class DisturbanceConfig:
     enabled: bool = True
     rate: float = 200.0  # [N/s] force ramp
     cap: float = 150.0  # [N] largest force tried per direction
-    # the force held is the one at the slip's onset: the last step the object moved slower than
-    # onset_speed and turned slower than onset_turn_speed before it slipped (the slip is seen
-    # 2 cm or 5 degrees later, by when the ramp has grown more on a heavier, slower object);
-    # an object never that still (still swinging) or onset_speed 0: the force when it is seen
-    onset_speed: float = 0.01  # [m/s]
+    # onset_speed > 0: the force held is the one at the slip's onset, the last step the object
+    # moved slower than onset_speed and turned slower than onset_turn_speed before it slipped
+    # (the slip is seen 2 cm or 5 degrees later, by when the ramp has grown more on a heavier,
+    # slower object); an object never that still, or onset_speed 0 (the default, measured in
+    # the README): the force when the slip is seen
+    onset_speed: float = 0.0  # [m/s] (0.01 measured)
     onset_turn_speed: float = 0.2  # [rad/s]
 
     def validate(self) -> None:

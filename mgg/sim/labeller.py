@@ -28,9 +28,9 @@ paper) a disturbance test:
    object's centre of mass grows at ``rate`` along each of the palm frame's +-x, +-y, +-z in
    turn, the state restored before each, until the object slips (moves ``slip_distance``,
    turns ``slip_angle`` or loses contact for ``contact_loss_time``) or the force reaches
-   ``cap``. The largest force held per direction is ``disturbance``: the force at the slip's
-   onset (the last step the object was nearly still, ``onset_speed``, before the slip was
-   seen); their minimum ``robustness``.
+   ``cap``. The largest force held per direction is ``disturbance`` (with ``onset_speed``
+   set: the force at the slip's onset, the last step the object was nearly still before the
+   slip was seen); their minimum ``robustness``.
 
 The ``transfer`` controller is the paper's: the gripper starts open (pre-shape joints, those
 without a closing target, at the given joints' values) and every driven joint closes; a joint
