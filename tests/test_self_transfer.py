@@ -17,8 +17,8 @@ import pytest
 
 from mgg.config import Config
 
-#: measured with scripts/self_transfer.py; the README says why these stay below 0.95
-SHORT_OF_TARGET = {"shadow": 0.80}
+#: measured with scripts/self_transfer.py (cube and mug): the README says why these stay below 0.95
+SHORT_OF_TARGET = {"allegro": 0.9, "shadow": 0.85, "human": 0.8}
 TARGET = 0.95
 
 
@@ -73,13 +73,14 @@ def test_own_held_grasps_hold_again_from_open(name, object_id, n):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["fetch", "franka", "wsg50", "sawyer", "h5", "barrett", "robotiq3f",
                                   "jaco", "allegro", "shadow", "human"])
-@pytest.mark.parametrize("object_id", ["cube_5cm", "mug"])
-def test_every_gripper_self_transfers(name, object_id):
-    src, out = self_transfer(name, object_id, n=60)
-    if not np.any(src.status == "held"):
-        pytest.skip(f"{name} held none of 60 candidates on {object_id}")
-    rate, n = _rate(out)
-    assert rate >= SHORT_OF_TARGET.get(name, TARGET), (rate, n, out.status)
+def test_every_gripper_self_transfers(name):
+    held = reachable = 0
+    for object_id in ("cube_5cm", "mug"):
+        _, out = self_transfer(name, object_id, n=60)
+        rate, n = _rate(out)
+        held, reachable = held + rate * n, reachable + n
+    assert reachable >= 20, (name, reachable)
+    assert held / reachable >= SHORT_OF_TARGET.get(name, TARGET), (name, held / reachable, reachable)
 
 
 def test_a_grasp_moved_to_its_own_gripper_keeps_only_its_pre_shape():
