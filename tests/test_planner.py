@@ -522,6 +522,41 @@ def test_a_shortfall_says_why_in_the_stats_and_the_log(cube, caplog):
     assert "only" in caplog.text and "one finger" in caplog.text and "duplicate" in caplog.text
 
 
+def test_back_off_moves_penetrating_poses_out_along_the_approach(cube):
+    from mgg.grippers.registry import get_gripper
+    from mgg.planner.planner import AUTOGRASP_MARGIN, GraspPlanner
+
+    cfg = Config().planner
+    planner = GraspPlanner(get_gripper("barrett"), cube, cfg)
+    x = planner.initial_states(64, np.random.default_rng(6))
+    qd = planner.space.driven(x)
+    base = planner.space.base_T(x)
+    z = (base @ planner.gripper.T_palm_in_base)[:, :3, 2]
+
+
+    def pen(b):
+        return planner.exact_penetration(planner.kin.geom_T(planner.forward(b, qd))).max(axis=1)
+
+    # each pose pushed toward the object by the first of 1, 2, 3, ... mm that makes it penetrate
+    pushed = base.copy()
+    for step in range(60):
+        trial = base.copy()
+        trial[:, :3, 3] += 0.001 * step * z
+        first = (pen(trial) > AUTOGRASP_MARGIN * cfg.collision_margin) & np.all(pushed == base, axis=(1, 2))
+        pushed[first] = trial[first]
+    before = pen(pushed)
+    out = planner.back_off(pushed, qd)
+    after = pen(out)
+    moved = before > AUTOGRASP_MARGIN * cfg.collision_margin
+    assert moved.sum() > 5
+    assert np.array_equal(out[~moved], pushed[~moved])  # the legal ones stay where they are
+    assert np.mean(after[moved] <= AUTOGRASP_MARGIN * cfg.collision_margin) > 0.8
+    # only along the approach axis, backwards
+    d = np.einsum("ij,ij->i", out[moved, :3, 3] - pushed[moved, :3, 3], z[moved])
+    assert np.all(d < 0)
+    assert np.allclose(out[:, :3, :3], pushed[:, :3, :3])
+
+
 def test_kept_franka_candidates_touch_with_both_pads(franka_shard):
     from mgg.io.shards import read_shard
 

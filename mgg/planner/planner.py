@@ -60,6 +60,8 @@ PAIR_APPROACHES = 6
 #: why closed states were not kept (counts in the plan's stats, and so in the shard's attributes)
 REJECTIONS = ("rejected_penetrating", "rejected_no_touch", "rejected_mujoco", "rejected_one_finger",
               "rejected_duplicate")
+#: how many times a planned pose that penetrates the convex parts is moved back before closing
+BACKOFF_EXACT = 2
 #: how many times an illegal starting pose is pushed back along the surface normal
 _BACKOFF_TRIES = 6
 
@@ -185,6 +187,24 @@ class GraspPlanner:
             shift = np.where(legal, shift, shift + 0.25 * self.finger_length)
         return x
 
+    def back_off(self, base: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """Gripper base poses (B, 4, 4) moved back along the palm's approach axis where the
+        planned posture penetrates the convex parts (the annealer tests the mesh's distance
+        field; a part can stand out of a noisy mesh by a millimetre or more), by that depth plus
+        the margin, up to ``BACKOFF_EXACT`` times."""
+        base = base.copy()
+        margin = self.cfg.collision_margin
+        rows = np.arange(len(base))
+        for _ in range(BACKOFF_EXACT):
+            if len(rows) == 0:
+                break
+            pen = self.exact_penetration(self.kin.geom_T(self.forward(base[rows], qd[rows]))).max(axis=1)
+            bad = pen > AUTOGRASP_MARGIN * margin
+            rows, pen = rows[bad], pen[bad]
+            z = (base[rows] @ self.gripper.T_palm_in_base)[:, :3, 2]
+            base[rows, :3, 3] -= (pen + margin)[:, None] * z
+        return base
+
     def _jaw_geometry(self) -> tuple[np.ndarray, float, np.ndarray] | None:
         """Two-finger grippers: the closing axis (3,) (unit, from the first finger's pads to the
         second's), the opening between the pads [m] and the point between them (3,), in the
@@ -260,8 +280,8 @@ class GraspPlanner:
             xs, es = res.best_x, res.best_energy
         ok = np.isfinite(es)
         x = xs[ok]
-        base = self.space.base_T(x)
         qd0 = self.space.driven(x)
+        base = self.back_off(self.space.base_T(x), qd0)
         qd, hit = autograsp(self.kin, self.exact_penetration, base, qd0, self.q_close,
                             AUTOGRASP_MARGIN * cfg.collision_margin, steps=cfg.autograsp_steps,
                             dependence=self.dependence, sweep=self.sweep_penetration)
