@@ -224,6 +224,8 @@ class SimulationConfig:
     check_every: int = 100  # steps per chunk between the harness's looks (bookkeeping only:
     #                        every rule reads every step, so labels do not depend on it)
     batch: int = 16  # grasps simulated at once (one MjData each)
+    threads: int = 1  # simulation threads per task (0 = every core); worker processes are
+    #                   executor.jobs (--jobs), threads within each are this (--threads)
     max_speed: float = 50.0  # [m/s] faster than this is unstable
     max_penetration: float = 0.002  # [m] a gripper starting deeper inside the object: penetrating
     contact_loss_time: float = 0.02  # [s] no gripper contact at any step this long = fallen
@@ -267,6 +269,7 @@ class SimulationConfig:
         _check_range(s, "iterations", self.iterations, 1, 10000)
         _check_range(s, "balance_time", self.balance_time, 0, 1)
         _check_range(s, "batch", self.batch, 1, 1_000_000)
+        _check_range(s, "threads", self.threads, 0, 1024)
         _check_range(s, "max_penetration", self.max_penetration, 0, 1)
         _check_range(s, "rest_time", self.rest_time, 0, None)
         _check_range(s, "closed_tolerance", self.closed_tolerance, 0, 1, lo_open=True)

@@ -266,3 +266,25 @@ def test_balance_time_floats_the_object_before_gravity(franka):
     # gravity starts 50 steps (0.1 s) later; the grip was reached at the same step
     assert lab.schedule[0]["release"] == ref.schedule[0]["release"] + 50
     np.testing.assert_array_equal(r.contact_joints, r0.contact_joints)
+
+
+def test_simulation_threads_is_the_labels_thread_count_and_changes_no_label(tmp_path, franka):
+    from mgg.io.shards import ShardData, read_shard, shard_path, write_shard
+    from mgg.pipeline.label import label_pair
+
+    obj = box(100.0)
+    poses = poses_around_centre(6, seed=2)
+    n = len(poses)
+    g = {"pose": poses, "joints": np.tile(OPEN, (n, 1)), "energy": np.zeros(n),
+         "energy_distance": np.zeros(n), "energy_alignment": np.zeros(n), "epsilon": -np.ones(n),
+         "contact_distance": np.zeros((n, 1))}
+    gen = write_shard(shard_path(tmp_path / "g", "generate", "franka", obj.id),
+                      ShardData("generate", "franka", obj.id, list(franka.joint_names), ["m", "m"], g,
+                                object=obj.record(), gripper_info=franka.info()))
+    out = {}
+    for t in (1, 2):
+        cfg = override(Config(), simulation__threads=t, disturbance__enabled=False)
+        out[t] = read_shard(label_pair(gen, cfg, tmp_path / f"t{t}"))
+        assert out[t].attrs["label_jobs"] == t
+    for f in ("status", "fall_time", "slip_time", "contact_joints"):
+        np.testing.assert_array_equal(out[1].grasps[f], out[2].grasps[f])

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from mgg.cli.options import CONFIG_HELP, OUT_HELP, config_option, jobs_option
+from mgg.cli.options import CONFIG_HELP, OUT_HELP, config_option, jobs_option, threads_option
 from mgg.cli.running import command_argv, command_config, execute, exit_if_failed
 from mgg.errors import MggError
 
@@ -19,14 +19,15 @@ log = logging.getLogger(__name__)
 @click.option("--out", "out", default=None, type=click.Path(file_okay=False, path_type=Path),
               help=OUT_HELP)
 @jobs_option()
+@threads_option()
 @config_option(CONFIG_HELP + " Default: the one stored in the generate shards.")
 @click.option("--progress/--no-progress", default=None,
               help="Show the progress bar (default: when stderr is a terminal).")
 @click.option("--allow-mesh-change", is_flag=True, default=None,
               help="Label even where an object's mesh differs from the one generated on "
                    "(run.allow_mesh_change).")
-def label_cmd(generate_dir: Path, out: Path | None, jobs: int | None, config: str | None,
-              progress: bool | None, allow_mesh_change: bool | None) -> None:
+def label_cmd(generate_dir: Path, out: Path | None, jobs: int | None, threads: int | None,
+              config: str | None, progress: bool | None, allow_mesh_change: bool | None) -> None:
     """Label every candidate grasp under GENERATE_DIR by its fall-off time.
 
     GENERATE_DIR is a run folder holding generate/ (or that folder, or one shard). Resumable:
@@ -54,6 +55,7 @@ def label_cmd(generate_dir: Path, out: Path | None, jobs: int | None, config: st
     if not pairs:
         raise MggError(f"{generate_dir}: no generate shards (only {stage} ones); run `mgg generate` first")
     cfg = override(command_config(config, shards[0]), executor__jobs=jobs,
+                   simulation__threads=threads,
                    output__dir=str(out) if out is not None else None,
                    run__allow_mesh_change=allow_mesh_change or None)
     for p in pairs.values():

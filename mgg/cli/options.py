@@ -43,3 +43,10 @@ def config_option(help_text: str = CONFIG_HELP) -> Callable[[Any], Any]:
 
 def jobs_option() -> Callable[[Any], Any]:
     return click.option("--jobs", "-j", type=int, default=None, help=JOBS_HELP)
+
+
+THREADS_HELP = "Simulation threads within each worker process (0 = every core; default: simulation.threads, 1)."
+
+
+def threads_option() -> Callable[[Any], Any]:
+    return click.option("--threads", type=click.IntRange(0, 1024), default=None, help=THREADS_HELP)

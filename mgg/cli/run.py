@@ -6,6 +6,7 @@ from pathlib import Path
 
 import click
 
+from mgg.cli.options import threads_option
 from mgg.cli.running import command_argv, execute, exit_if_failed
 
 
@@ -18,6 +19,7 @@ from mgg.cli.running import command_argv, execute, exit_if_failed
                    "to resume.")
 @click.option("--jobs", "-j", type=int, default=None,
               help="Local worker processes (0 = every core; default: executor.jobs).")
+@threads_option()
 @click.option("--executor", "executor", type=click.Choice(["local", "ray"]), default=None,
               help="Where tasks run: a local process pool or a Ray cluster (default: executor.kind).")
 @click.option("--address", default=None,
@@ -33,8 +35,8 @@ from mgg.cli.running import command_argv, execute, exit_if_failed
               help="A file of object ids (one a line) to run: a subset (run.object_ids_file).")
 @click.option("--progress/--no-progress", default=None,
               help="Show the progress bar (default: when stderr is a terminal).")
-def run_cmd(config: str | None, config_opt: str | None, out: Path | None, jobs: int | None, executor: str | None,
-            address: str | None, seed: int | None, objects: tuple[str, ...], ids_file: str | None,
+def run_cmd(config: str | None, config_opt: str | None, out: Path | None, jobs: int | None,
+            threads: int | None, executor: str | None, address: str | None, seed: int | None, objects: tuple[str, ...], ids_file: str | None,
             progress: bool | None) -> None:
     """Run the whole pipeline for CONFIG (a TOML file or a name in configs/: quick, default).
 
@@ -51,7 +53,8 @@ def run_cmd(config: str | None, config_opt: str | None, out: Path | None, jobs: 
         raise ConfigError(f"two configs given ({config} and -c {config_opt}); give one")
     config = config or config_opt or "quick"
     cfg = load_config(config)
-    cfg = override(cfg, executor__jobs=jobs, executor__kind=executor, executor__address=address,
+    cfg = override(cfg, executor__jobs=jobs, simulation__threads=threads, executor__kind=executor,
+                   executor__address=address,
                    run__seed=seed, run__object_ids_file=ids_file)
     if objects:
         from mgg.cli.running import split_names

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from mgg.cli.options import CONFIG_HELP, OUT_HELP, config_option, jobs_option
+from mgg.cli.options import CONFIG_HELP, OUT_HELP, config_option, jobs_option, threads_option
 from mgg.cli.running import command_argv, command_config, execute, exit_if_failed, split_names
 from mgg.errors import MggError, UnknownObject
 
@@ -56,6 +56,7 @@ def _print_matrix(out: Path, min_fall_time: float, write: bool = True,
 @click.option("--min-fall-time", type=float, default=None,
               help="[s] fall time a grasp needs to count as successful (default 3).")
 @jobs_option()
+@threads_option()
 @config_option(CONFIG_HELP + " Default: the label run's config.toml, else the one stored in "
                "its shards.")
 @click.option("--matrix/--no-matrix", default=True, help="Print and write the transfer matrix at the end.")
@@ -66,7 +67,7 @@ def _print_matrix(out: Path, min_fall_time: float, write: bool = True,
                    "(run.allow_mesh_change).")
 def transfer_cmd(label_dir: Path, out: Path | None, targets: str | None, object_ids: str | None,
                  per_pair: int | None, min_fall_time: float | None, jobs: int | None,
-                 config: str | None, matrix: bool, progress: bool | None,
+                 threads: int | None, config: str | None, matrix: bool, progress: bool | None,
                  allow_mesh_change: bool | None) -> None:
     """Transfer the successful grasps in LABEL_DIR to other grippers and label them.
 
@@ -84,6 +85,7 @@ def transfer_cmd(label_dir: Path, out: Path | None, targets: str | None, object_
         raise MggError(f"{label_dir}: no label shards (<gripper>/<object>.h5); run `mgg label` first")
     cfg = override(_run_config(config, label_dir), transfer__per_pair=per_pair,
                    transfer__min_fall_time=min_fall_time, executor__jobs=jobs,
+                   simulation__threads=threads,
                    output__dir=str(out) if out is not None else None,
                    run__allow_mesh_change=allow_mesh_change or None)
     out = Path(cfg.output.dir)

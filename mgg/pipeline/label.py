@@ -77,13 +77,14 @@ def label_grasps(gripper: Any, obj: Any, palm_poses: np.ndarray, joints: np.ndar
 
 
 def label_pair(generate_shard_path: str | os.PathLike, cfg: Config, out_dir: str | os.PathLike,
-               jobs: int = 1, progress: Any = None) -> Path:
+               jobs: int | None = None, progress: Any = None) -> Path:
     """Label every candidate of one generate shard; the label shard's path.
 
     The shard goes to ``out_dir/label/<gripper>/<object>.h5``; an existing complete one is
     returned untouched (resumable runs). jobs: simulation threads for this pair (0 = every
-    core; 1 by default, since executors run one pair per core; ``mgg label`` passes --jobs).
+    core; None: ``simulation.threads``, 1 by default, since executors run one pair per core).
     """
+    jobs = cfg.simulation.threads if jobs is None else jobs
     from mgg.grippers.registry import get_gripper
 
     gen = read_shard(generate_shard_path)

@@ -63,14 +63,16 @@ def _object_record(sources: list[SourceGrasps]) -> dict[str, Any]:
 
 
 def transfer_pair(target_gripper: str, object_id: str, label_dir: str | os.PathLike, cfg: Config,
-                  out_dir: str | os.PathLike, jobs: int = 1, progress: Any = None) -> Path:
+                  out_dir: str | os.PathLike, jobs: int | None = None, progress: Any = None) -> Path:
     """Transfer every sampled successful grasp of ``object_id`` to ``target_gripper``.
 
     Writes ``out_dir/transfer/<target>/<object>.h5`` and returns its path; an existing complete
     shard is returned untouched. Rows follow the source grippers in the paper's order, then
     the source rows in ascending order. jobs: simulation threads (0 = every core; 1 by default,
-    executors run one task per core); progress: called with the number of grasps just tested.
+    executors run one task per core; None: ``simulation.threads``); progress: called with the
+    number of grasps just tested.
     """
+    jobs = cfg.simulation.threads if jobs is None else jobs
     from mgg.grippers.registry import get_gripper
 
     out = shard_path(out_dir, "transfer", target_gripper, object_id)
