@@ -12,6 +12,7 @@ The public Python API (imported lazily: ``import mgg`` loads neither MuJoCo nor 
     franka = mgg.gripper("franka")                          # .load_model(), .T_palm_in_base
     mug = mgg.load_object("mug")                            # .mesh, .parts, .mass
     r = mgg.replay("runs/mine/label/franka/mug.h5", 0)      # re-simulate one grasp
+    res = mgg.label_grasps(franka, mug, palm_poses, joints, cfg)  # label any grasps
 
 Functions live in :mod:`mgg.api`, the loader in :mod:`mgg.data`.
 """
@@ -28,6 +29,7 @@ _LAZY = {
     "shard_config": "mgg.api", "gripper": "mgg.api", "list_grippers": "mgg.api",
     "load_object": "mgg.api", "list_objects": "mgg.api", "replay": "mgg.api", "Replay": "mgg.api",
     "shard_scene": "mgg.api", "GraspDataset": "mgg.data", "collate": "mgg.data",
+    "label_grasps": "mgg.pipeline.label",
 }
 #: submodules reachable as attributes before their first import (``mgg.stages.transfer``;
 #: ``mgg.transfer`` is the package of the transfer stage's internals)
