@@ -226,6 +226,11 @@ def test_relabel_keeps_the_release_labels_and_compare_prints_both(relabelled):
     # release: 3 of 5 held, mgg: 4 of 5; they agree on rows 0 and 1
     line = next(x for x in r.output.splitlines() if x.startswith("franka"))
     assert line.split() == ["franka", "5", "60.00", "80.00", "40.00"]
+    # mgg stats on the re-labelled run prints Table II and the same comparison
+    r3 = CliRunner().invoke(cli, ["stats", str(relabelled / "relabel"), "--out", str(relabelled / "st")])
+    assert r3.exit_code == 0, r3.output
+    assert "the imported release's labels against mgg's" in r3.output
+    assert [x for x in r3.output.splitlines() if x.startswith("franka ")][-1].split() == line.split()
 
 
 def test_export_acronym_and_npz_read_back_with_plain_libraries(relabelled):
