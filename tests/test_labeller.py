@@ -175,19 +175,25 @@ def test_disturbance_directions_are_the_palm_axes(franka):
     np.testing.assert_allclose(lab.push[4], [0.0, 0.0, -1.0])
 
 
-def test_label_shard_states_the_simulated_object_and_settings(tmp_path, franka):
-    from mgg.io.shards import ShardData, read_shard, shard_path, write_shard
-    from mgg.pipeline.label import label_pair
+def _generate_shard(tmp_path, franka, obj, poses):
+    """A Franka generate shard of ``poses`` (jaws open) on ``obj``, as ``mgg generate`` writes."""
+    from mgg.io.shards import ShardData, shard_path, write_shard
 
-    obj = box(100.0)
-    n = 3
-    poses = np.tile(CENTRED, (n, 1))
+    n = len(poses)
     g = {"pose": poses, "joints": np.tile(OPEN, (n, 1)), "energy": np.zeros(n),
          "energy_distance": np.zeros(n), "energy_alignment": np.zeros(n), "epsilon": -np.ones(n),
          "contact_distance": np.zeros((n, 1))}
-    gen = write_shard(shard_path(tmp_path / "g", "generate", "franka", obj.id),
-                      ShardData("generate", "franka", obj.id, list(franka.joint_names), ["m", "m"], g,
-                                object=obj.record(), gripper_info=franka.info()))
+    return write_shard(shard_path(tmp_path / "g", "generate", "franka", obj.id),
+                       ShardData("generate", "franka", obj.id, list(franka.joint_names), ["m", "m"], g,
+                                 object=obj.record(), gripper_info=franka.info()))
+
+
+def test_label_shard_states_the_simulated_object_and_settings(tmp_path, franka):
+    from mgg.io.shards import read_shard
+    from mgg.pipeline.label import label_pair
+
+    obj = box(100.0)
+    gen = _generate_shard(tmp_path, franka, obj, np.tile(CENTRED, (3, 1)))
     cfg = override(Config(), objects__density=3000.0, objects__friction=0.3,
                    simulation__noslip_iterations=3, disturbance__enabled=False)
     s = read_shard(label_pair(gen, cfg, tmp_path / "l"))
@@ -269,18 +275,10 @@ def test_balance_time_floats_the_object_before_gravity(franka):
 
 
 def test_simulation_threads_is_the_labels_thread_count_and_changes_no_label(tmp_path, franka):
-    from mgg.io.shards import ShardData, read_shard, shard_path, write_shard
+    from mgg.io.shards import read_shard
     from mgg.pipeline.label import label_pair
 
-    obj = box(100.0)
-    poses = poses_around_centre(6, seed=2)
-    n = len(poses)
-    g = {"pose": poses, "joints": np.tile(OPEN, (n, 1)), "energy": np.zeros(n),
-         "energy_distance": np.zeros(n), "energy_alignment": np.zeros(n), "epsilon": -np.ones(n),
-         "contact_distance": np.zeros((n, 1))}
-    gen = write_shard(shard_path(tmp_path / "g", "generate", "franka", obj.id),
-                      ShardData("generate", "franka", obj.id, list(franka.joint_names), ["m", "m"], g,
-                                object=obj.record(), gripper_info=franka.info()))
+    gen = _generate_shard(tmp_path, franka, box(100.0), poses_around_centre(6, seed=2))
     out = {}
     for t in (1, 2):
         cfg = override(Config(), simulation__threads=t, disturbance__enabled=False)

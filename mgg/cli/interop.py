@@ -63,7 +63,7 @@ def import_compare(run: Path) -> None:
 
     Example: mgg import compare runs/relabelled
     """
-    from mgg.interop.mgg_json import compare_release
+    from mgg.interop.mgg_json import compare_release, format_release_comparison
 
     base = run / "label" if (run / "label").is_dir() else run
     shards = sorted(p for p in base.rglob("*.h5") if not p.name.startswith("."))
@@ -72,10 +72,7 @@ def import_compare(run: Path) -> None:
         raise MggError(f"{run}: no re-labelled imported shards (label shards with release_fall_time "
                        f"written by mgg label); import with `mgg import mgg-json DIR --out RUN`, then "
                        f"`mgg label RUN --out NEW` and compare NEW")
-    click.echo(f"{'gripper':<12} {'grasps':>8} {'release >3s %':>14} {'mgg >3s %':>10} {'agree %':>8}")
-    for r in rows:
-        click.echo(f"{r['gripper']:<12} {r['grasps']:>8} {r['release_held']:>14.2f} {r['mgg_held']:>10.2f} "
-                   f"{r['agree']:>8.2f}")
+    click.echo("\n".join(format_release_comparison(rows)))
 
 
 @click.command("export")

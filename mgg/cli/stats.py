@@ -31,7 +31,7 @@ def stats_cmd(run_dir: Path, out: Path | None, plot: bool) -> None:
 def _release_comparison(run_dir: Path) -> None:
     """Label shards re-labelled from an imported release (``release_fall_time`` kept beside
     mgg's own): the release's held share against mgg's, per gripper, and their agreement."""
-    from mgg.interop.mgg_json import compare_release
+    from mgg.interop.mgg_json import compare_release, format_release_comparison
 
     base = run_dir / "label" if (run_dir / "label").is_dir() else run_dir
     shards = [base] if base.is_file() else sorted(p for p in base.rglob("*.h5") if not p.name.startswith("."))
@@ -39,7 +39,4 @@ def _release_comparison(run_dir: Path) -> None:
     if not rows:
         return
     click.echo("\nthe imported release's labels against mgg's (fall time >= 3 s)")
-    click.echo(f"{'gripper':<12} {'grasps':>8} {'release >3s %':>14} {'mgg >3s %':>10} {'agree %':>8}")
-    for r in rows:
-        click.echo(f"{r['gripper']:<12} {r['grasps']:>8} {r['release_held']:>14.2f} {r['mgg_held']:>10.2f} "
-                   f"{r['agree']:>8.2f}")
+    click.echo("\n".join(format_release_comparison(rows)))

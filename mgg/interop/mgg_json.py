@@ -405,6 +405,14 @@ def import_release(root: str | os.PathLike, out_dir: str | os.PathLike, cfg: Any
 # --------------------------------------------------------------------------- comparing
 
 
+def format_release_comparison(rows: list[dict[str, Any]]) -> list[str]:
+    """:func:`compare_release`'s rows as printed lines (a header, then one line per gripper)."""
+    out = [f"{'gripper':<12} {'grasps':>8} {'release >3s %':>14} {'mgg >3s %':>10} {'agree %':>8}"]
+    out += [f"{r['gripper']:<12} {r['grasps']:>8} {r['release_held']:>14.2f} {r['mgg_held']:>10.2f} "
+            f"{r['agree']:>8.2f}" for r in rows]
+    return out
+
+
 def compare_release(shards: Iterable[str | os.PathLike], test_time: float = 3.0) -> list[dict[str, Any]]:
     """Per gripper, the release's labels against mgg's for label shards that carry both
     (``release_fall_time`` beside the ``fall_time`` of ``mgg label``): grasps, % held by each,
