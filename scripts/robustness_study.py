@@ -43,10 +43,14 @@ def main() -> None:
     ap.add_argument("--density", type=float, default=1000.0)
     ap.add_argument("--contact-mass", type=float, default=None,
                     help="simulation.contact_mass [kg] (default: the config's; 0: off)")
+    ap.add_argument("--rate", type=float, default=None,
+                    help="disturbance.rate [N/s] (default: the config's)")
     ap.add_argument("--onset-speed", type=float, default=None,
                     help="disturbance.onset_speed [m/s] (default: the config's; 0: off)")
     args = ap.parse_args()
     base = Config()
+    if args.rate is not None:
+        base = dataclasses.replace(base, disturbance=dataclasses.replace(base.disturbance, rate=args.rate))
     if args.onset_speed is not None:
         base = dataclasses.replace(base, disturbance=dataclasses.replace(base.disturbance,
                                                                          onset_speed=args.onset_speed))
