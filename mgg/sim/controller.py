@@ -52,9 +52,9 @@ def initial_joints(scene: Scene, joints: np.ndarray | None, mode: Mode) -> np.nd
         if mode == "transfer":  # open, but for the pre-shape joints (no closing target)
             q = np.where(scene.close_known, scene.open_q, q)
     q = apply_couplings(q, scene.gripper.couplings)
-    lo = scene.model.jnt_range[:, 0][_joint_ids(scene)]
-    hi = scene.model.jnt_range[:, 1][_joint_ids(scene)]
-    limited = scene.model.jnt_limited[_joint_ids(scene)].astype(bool)
+    lo = scene.model.jnt_range[:, 0][joint_ids(scene)]
+    hi = scene.model.jnt_range[:, 1][joint_ids(scene)]
+    limited = scene.model.jnt_limited[joint_ids(scene)].astype(bool)
     finite = np.isfinite(q)
     q[limited & finite] = np.clip(q, lo, hi)[limited & finite]
     return q
@@ -68,7 +68,8 @@ def preshape_joints(gripper: Any, joints: np.ndarray) -> np.ndarray:
     return np.where(known, open_q, np.asarray(joints, dtype=float))
 
 
-def _joint_ids(scene: Scene) -> np.ndarray:
+def joint_ids(scene: Scene) -> np.ndarray:
+    """(J,) the MuJoCo joint ids of ``scene.joint_names`` (cached on the scene)."""
     ids = scene.extra.get("joint_ids")
     if ids is None:
         import mujoco

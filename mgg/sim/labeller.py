@@ -61,7 +61,7 @@ import numpy as np
 
 from mgg.sim import rules
 from mgg.sim.backend import make_backend
-from mgg.sim.controller import MODES, Mode, closing_ctrl, initial_joints
+from mgg.sim.controller import MODES, Mode, closing_ctrl, initial_joints, joint_ids
 from mgg.sim.results import LabelResults
 from mgg.sim.scene import T_PALM_IN_WORLD
 
@@ -169,8 +169,7 @@ class Labeller:
         self.moves = _links_moved(scene)  # (nu, L): contact links each actuator moves
         self.hold_act = np.asarray(scene.hold_after_contact, dtype=bool)[scene.act_joint]
         self.wait_closed = mode == "transfer" and self.cfg.transfer_release == "closed"
-        qadr = scene.joint_qpos[scene.act_joint]
-        jnt = np.array([int(np.flatnonzero(m.jnt_qposadr == a)[0]) for a in qadr], dtype=int)
+        jnt = joint_ids(scene)[scene.act_joint]
         span = np.diff(m.jnt_range[jnt], axis=1)[:, 0]
         span = np.where(span > 0, span, 1.0)  # an unlimited joint: per radian / metre
         self.closed_tol = self.cfg.closed_tolerance * span  # (nu,)
@@ -290,8 +289,7 @@ class Labeller:
         rel = sl.release[act][:, None]
         free = np.minimum(sl.unweld[act], sl.float_at[act])[:, None]
         hold = steps < free
-        frozen = steps[:, :, None] >= sl.freeze[act][:, None, :]
-        ctrl = np.where(frozen, sl.frozen[act][:, None, :], sl.ctrl[act][:, None, :])
+        ctrl = self._targets(act, steps)
         force = np.zeros(steps.shape + (3,))
         floating = (steps >= free) & (steps < rel)
         force[floating] = self.lift
@@ -339,11 +337,17 @@ class Labeller:
             sl.freeze[s, a] = steps[i, k] + self.n.settle
             sl.frozen[s, a] = tr.qpos[i, k, sc.joint_qpos[sc.act_joint[a]]]
 
+    def _targets(self, act: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        """(n, K, nu) actuator targets at each step: the closing targets, or a frozen hold
+        actuator's value once it has stopped (transfer)."""
+        sl = self.sl
+        frozen = steps[:, :, None] >= sl.freeze[act][:, None, :]
+        return np.where(frozen, sl.frozen[act][:, None, :], sl.ctrl[act][:, None, :])
+
     def _closed(self, act: np.ndarray, steps: np.ndarray, tr: Trace) -> np.ndarray:
         """(n, K) transfer: every actuator's joint is at its target or has stopped."""
-        sc, sl = self.scene, self.sl
-        frozen = steps[:, :, None] >= sl.freeze[act][:, None, :]
-        target = np.where(frozen, sl.frozen[act][:, None, :], sl.ctrl[act][:, None, :])
+        sc = self.scene
+        target = self._targets(act, steps)
         q = tr.qpos[:, :, sc.joint_qpos[sc.act_joint]]
         v = tr.qvel[:, :, sc.joint_dof[sc.act_joint]]
         done = (np.abs(q - target) < self.closed_tol) | (np.abs(v) < self.closed_speed)
@@ -494,19 +498,21 @@ class Labeller:
                         | (lost >= n.loss))
         ks = rules.first_true(slip | (valid & (np.arange(steps.shape[1]) >= ku[:, None])
                                       & (ku[:, None] != rules.NEVER)))
-        onset = self._onsets(act, k_rel, tr)  # (n, K) last still step at or before each step
+        # (n, K) the last still step at or before each step (only with onset_speed set)
+        onset = self._onsets(act, k_rel, tr) if self.dist.onset_speed > 0 else None
         for i, s in enumerate(act):
             g, d = sl.grasp[s], sl.direction[s]
             if ks[i] != rules.NEVER:
                 k = int(k_rel[i, ks[i]]) - (int(lost[i, ks[i]]) - 1 if lost[i, ks[i]] >= n.loss else 0)
-                if self.dist.onset_speed > 0 and lost[i, ks[i]] < n.loss and onset[i, ks[i]] >= 0:
+                if onset is not None and lost[i, ks[i]] < n.loss and onset[i, ks[i]] >= 0:
                     k = min(k, int(onset[i, ks[i]]) + 1)  # the force of the last still step
                 held = min(self.dist.cap, max(0, k) * self.dt * self.dist.rate)
             elif k_rel[i, -1] >= n.cap - 1:
                 held = float(self.dist.cap)
             else:
                 sl.lost_run[s] = lost[i, -1]
-                sl.onset[s] = onset[i, -1]
+                if onset is not None:
+                    sl.onset[s] = onset[i, -1]
                 continue
             self.res.disturbance[g, d] = held
             self.schedule[g]["disturb"].append(int(sl.step[s] - sl.dist_start[s]))
