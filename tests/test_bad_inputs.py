@@ -103,6 +103,8 @@ def _inputs(w: Path, gen: Path, lab: Path) -> None:
     (w / "forever.toml").write_text("[simulation]\ntest_time = 1e9\n")
     (w / "unknown.toml").write_text("[planner]\nnum_candidate = 10\n")
     (w / "cone.toml").write_text("[simulation]\ncone = 'round'\n")
+    (w / "release.toml").write_text("[simulation]\ntransfer_release = 'bogus'\n")
+    (w / "onset.toml").write_text("[disturbance]\nonset_speed = -1\n")
     (w / "syntax.toml").write_text("[planner\nnum_candidates = 10\n")
     (w / "afile").write_text("a file, not a folder\n")
 
@@ -190,6 +192,12 @@ def _snapshot(root: Path) -> dict[str, str]:
 
 # (case id, arguments with {w} for the folder, a piece of the expected line, mount it needs)
 CASES = [
+    ("threads-negative", ["run", "-c", "quick", "--threads", "-1", "--out", "{w}/new"],
+     "-1 is not in the range 0<=x<=1024", ""),
+    ("transfer-release-unknown", ["run", "-c", "{w}/release.toml", "--out", "{w}/new"],
+     "simulation.transfer_release = 'bogus' is not allowed", ""),
+    ("onset-speed-negative", ["run", "-c", "{w}/onset.toml", "--out", "{w}/new"],
+     "disturbance.onset_speed = -1.0 is out of range", ""),
     ("seed-text", ["generate", "--grippers", "franka", "--objects", "{w}/cube_set", "--seed", "text",
                    "--out", "{w}/new"], "'text' is not a valid integer", ""),
     ("seed-negative", ["generate", "--grippers", "franka", "--objects", "{w}/cube_set", "--seed", "-1",
