@@ -313,6 +313,13 @@ class SimulationConfig:
     #                         (0 = always simulate the full test_time)
     rest_speed: float = 0.002  # [m/s, rad/s] an object slower than this is at rest
     rest_joint_speed: float = 0.002  # [m/s or rad/s] ... while every gripper joint is slower than this
+    steady_time: float = 0.2  # [s] a held object that has stayed this long within the steady
+    #   bands, and whose drift over that time would not carry it to a slip (or, once slipped, a
+    #   fall) by the end of the test, is held: its test stops early (0 = off). It ends the test
+    #   of objects that swing or creep too little to matter, where rest_speed never would
+    steady_band: float = 0.0005  # [m] ... its position within this per axis,
+    steady_angle: float = 0.5  # [deg] ... its rotation vector within this per component,
+    steady_joint_band: float = 0.001  # [rad or m] ... and every gripper joint within this
 
     def validate(self) -> None:
         s = "simulation"
@@ -340,6 +347,10 @@ class SimulationConfig:
         _check_range(s, "closed_speed", self.closed_speed, 0, None, lo_open=True)
         _check_range(s, "rest_speed", self.rest_speed, 0, None, lo_open=True)
         _check_range(s, "rest_joint_speed", self.rest_joint_speed, 0, None, lo_open=True)
+        _check_range(s, "steady_time", self.steady_time, 0, MAX_TEST_TIME)
+        _check_range(s, "steady_band", self.steady_band, 0, 1, lo_open=True)
+        _check_range(s, "steady_angle", self.steady_angle, 0, 180, lo_open=True)
+        _check_range(s, "steady_joint_band", self.steady_joint_band, 0, 1, lo_open=True)
         if self.settle_time < self.timestep:
             raise ConfigError(f"simulation.settle_time = {self.settle_time!r} is below one timestep "
                               f"({self.timestep!r} s); allowed: at least simulation.timestep")

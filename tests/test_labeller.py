@@ -286,3 +286,60 @@ def test_simulation_threads_is_the_labels_thread_count_and_changes_no_label(tmp_
         assert out[t].attrs["label_jobs"] == t
     for f in ("status", "fall_time", "slip_time", "contact_joints"):
         np.testing.assert_array_equal(out[1].grasps[f], out[2].grasps[f])
+
+
+def test_rotation_vector_is_the_turn_between_orientations():
+    from scipy.spatial.transform import Rotation
+
+    from mgg.sim import rules
+
+    rng = np.random.default_rng(5)
+    r0 = Rotation.random(4, random_state=rng)
+    delta = Rotation.from_rotvec(rng.normal(size=(4, 3, 3)).reshape(-1, 3) * 0.5)
+    r = r0[np.repeat(np.arange(4), 3)] * delta  # turned about axes of the object's own frame
+    q0 = r0.as_quat(scalar_first=True)
+    q = r.as_quat(scalar_first=True).reshape(4, 3, 4)
+    q[:, 1] *= -1  # the same orientation, the other sign of the quaternion
+    got = rules.rotation_vector(q, q0)
+    np.testing.assert_allclose(got, delta.as_rotvec().reshape(4, 3, 3), atol=1e-12)
+    # its norm is the turn that the slip rule compares
+    turn = np.linalg.norm(got, axis=2)
+    assert not rules.turned(q, q0, float(turn.max()) + 1e-9).any()
+    assert rules.turned(q, q0, float(turn.min()) - 1e-9).all()
+
+
+def test_steady_windows_keep_every_column_within_its_band():
+    from mgg.sim import rules
+
+    x = np.zeros((6, 2))
+    x[3, 0] = 0.9  # inside a band of 1 for column 0
+    x[5, 1] = 0.2  # outside a band of 0.1 for column 1
+    np.testing.assert_array_equal(rules.steady(x, 3, np.array([1.0, 0.1])),
+                                  [True, True, True, False])
+    np.testing.assert_array_equal(rules.steady(x, 3, np.array([0.5, 1.0])),
+                                  [True, False, False, False])
+
+
+def test_a_steady_object_ends_its_test_early_with_the_full_tests_label(franka):
+    """The steady rule (bands over steady_time, drift kept short of the slip) stops held grasps
+    sooner than the rest rule alone, and every label is the full-length test's."""
+    poses = poses_around_centre(16, seed=11)
+    joints = np.tile(OPEN, (len(poses), 1))
+    base = SimulationConfig()
+    runs = {}
+    for name, changes in (("full", {"rest_time": 0.0, "steady_time": 0.0}),
+                          ("rest", {"steady_time": 0.0}), ("steady", {})):
+        sim = dataclasses.replace(base, **changes)
+        runs[name] = label_batch(build_scene(franka, box(), sim), poses, joints, disturbance=None)
+    full, rest, steady = runs["full"], runs["rest"], runs["steady"]
+    held = full.status == "held"
+    assert 0 < held.sum() < len(poses), full.status
+    for r in (rest, steady):
+        np.testing.assert_array_equal(r.status, full.status)
+        np.testing.assert_array_equal(r.fall_time, full.fall_time)
+        np.testing.assert_array_equal(r.slip_time, full.slip_time)
+    # a held grasp runs at least the steady window past its release, and stops there or later
+    assert (steady.steps[held] <= rest.steps[held]).all()
+    assert steady.steps[held].sum() < rest.steps[held].sum() < full.steps[held].sum()
+    window = int(round(base.steady_time / base.timestep))
+    assert (steady.steps[held] >= window).all()

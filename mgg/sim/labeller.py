@@ -93,6 +93,7 @@ class _Steps:
     test: int
     loss: int
     rest: int  # 0: never stop early
+    steady: int  # steps of the steady window; 0: no steady rule
     cap: int  # disturbance steps per direction
     balance: int  # steps floating weightless between the weld's release and gravity
 
@@ -103,14 +104,14 @@ class _Steps:
         return cls(settle=max(1, int(round(c.settle_time / dt))),
                    timeout=int(math.ceil(c.contact_timeout / dt - 1e-9)),
                    test=int(round(c.test_time / dt)), loss=max(1, int(round(c.contact_loss_time / dt))),
-                   rest=int(round(c.rest_time / dt)), cap=cap,
+                   rest=int(round(c.rest_time / dt)), steady=int(round(c.steady_time / dt)), cap=cap,
                    balance=int(round(c.balance_time / dt)))
 
 
 class _Slots:
     """Per-slot state of the machine: one row per backend world."""
 
-    def __init__(self, n: int, nu: int):
+    def __init__(self, n: int, nu: int, nfeat: int):
         self.grasp = np.full(n, -1)
         self.step = np.zeros(n, dtype=np.int64)  # steps simulated since the slot's reset
         self.contact = np.full(n, -1, dtype=np.int64)  # step where the threshold was reached
@@ -122,6 +123,9 @@ class _Slots:
         self.still_run = np.zeros(n, dtype=np.int64)  # transfer: steps the hand has been still
         self.lost_run = np.zeros(n, dtype=np.int64)
         self.rest_run = np.zeros(n, dtype=np.int64)
+        self.touch_run = np.zeros(n, dtype=np.int64)  # test steps touching in a row
+        self.nfeat = nfeat
+        self.steady = [np.zeros((0, nfeat)) for _ in range(n)]  # the steady rule's last test steps
         self.slip = np.full(n, -1, dtype=np.int64)
         self.touched = np.zeros(n, dtype=bool)
         self.max_links = np.zeros(n, dtype=np.int64)
@@ -142,6 +146,8 @@ class _Slots:
         self.contact[s], self.slip[s], self.direction[s] = -1, -1, -1
         self.release[s] = self.unweld[s] = self.float_at[s] = self.end[s] = INF
         self.blocked_run[s] = self.still_run[s] = self.lost_run[s] = self.rest_run[s] = 0
+        self.touch_run[s] = 0
+        self.steady[s] = np.zeros((0, self.nfeat))
         self.step[s] = self.total[s] = self.max_links[s] = 0
         self.touched[s] = False
         self.freeze[s] = INF
@@ -181,6 +187,11 @@ class Labeller:
         span = np.where(span > 0, span, 1.0)  # an unlimited joint: per radian / metre
         self.closed_tol = self.cfg.closed_tolerance * span  # (nu,)
         self.closed_speed = self.cfg.closed_speed * span
+        # the steady rule's bands: object position [m] (3), rotation vector [rad] (3), joints
+        nq, c = len(scene.joint_qpos), self.cfg
+        self.steady_band = np.concatenate([np.full(3, c.steady_band),
+                                           np.full(3, math.radians(c.steady_angle)),
+                                           np.full(nq, c.steady_joint_band)])
 
     # -- the loop -----------------------------------------------------------------------
     def run(self, palm_poses: np.ndarray, joints: np.ndarray | None = None,
@@ -211,7 +222,7 @@ class Labeller:
         return self.res
 
     def _loop(self, poses: np.ndarray, joints: np.ndarray | None, nslots: int) -> None:
-        self.sl = _Slots(nslots, self.scene.model.nu)
+        self.sl = _Slots(nslots, self.scene.model.nu, len(self.steady_band))
         self._q0: dict[int, np.ndarray] = {}
         pending = list(range(len(poses)))[::-1]
         while True:
@@ -446,6 +457,10 @@ class Labeller:
         kl = rules.first_true(lost >= n.loss)
         kr = rules.first_true(rest >= n.rest) if n.rest > 0 else np.full(len(act), rules.NEVER)
         ks = rules.first_true(slip)
+        trun = rules.runs(valid & touch, sl.touch_run[act])
+        if n.steady > 0:
+            kq = self._steady(act, steps, tr, valid, trun, ks)
+            kr = np.where((kq != rules.NEVER) & ((kr == rules.NEVER) | (kq < kr)), kq, kr)
         ke = rules.first_true(steps == end - 1)
         for i, s in enumerate(act):
             if sl.slip[s] < 0 and ks[i] != rules.NEVER:
@@ -454,6 +469,7 @@ class Labeller:
             events = [(k, e) for k, e in events if k != rules.NEVER]
             if not events:
                 sl.lost_run[s], sl.rest_run[s] = lost[i, -1], rest[i, -1]
+                sl.touch_run[s] = trun[i, -1]
                 continue
             k, e = min(events)
             if e == 0:
@@ -466,6 +482,49 @@ class Labeller:
                 self._fell(s, steps[i, k] - lost[i, k] + 1)
             else:
                 self._held(i, s, tr)
+
+    def _steady(self, act: np.ndarray, steps: np.ndarray, tr: Trace, valid: np.ndarray,
+                trun: np.ndarray, ks: np.ndarray) -> np.ndarray:
+        """(n,) first step of the chunk at which each grasp's object is steady (see
+        ``SimulationConfig.steady_time``), :data:`rules.NEVER` if none: over the last ``steady``
+        test steps, touching at each, its position, rotation and the gripper's joints stayed
+        within their bands, and its drift over them (distance and turn from the release pose),
+        doubled and kept up to the end of the test, would leave it short of the slip limits
+        (of the fall distance once it has slipped)."""
+        sc, sl, c, w = self.scene, self.sl, self.cfg, self.n.steady
+        a = sc.object_qpos
+        pos0, quat0 = sl.pos0[act], sl.quat0[act]
+        rot = rules.rotation_vector(tr.qpos[:, :, a + 3:a + 7], quat0)
+        x = np.concatenate([tr.qpos[:, :, a:a + 3], rot, tr.qpos[:, :, sc.joint_qpos]], axis=2)
+        slip_angle = math.radians(c.slip_angle)
+        out = np.full(len(act), rules.NEVER)
+        for i, s in enumerate(act):
+            v = np.flatnonzero(valid[i])
+            if not len(v):
+                continue
+            h = len(sl.steady[s])
+            xs = np.concatenate([sl.steady[s], x[i, v]])
+            sl.steady[s] = xs[len(xs) - (w - 1):] if w > 1 else xs[:0]
+            first = max(h, w - 1)  # rows of xs whose windows end in this chunk
+            if len(xs) <= first:
+                continue
+            ok = rules.steady(xs, w, self.steady_band)[first - (w - 1):]
+            rows = np.arange(first, len(xs))
+            k = v[rows - h]  # the chunk's step of each window's last row
+            d = np.linalg.norm(xs[:, :3] - pos0[i], axis=1)
+            turn = np.linalg.norm(xs[:, 3:6], axis=1)
+            remaining = (sl.end[s] - 1 - steps[i, k]) / max(w - 1, 1)
+            slipped = (sl.slip[s] >= 0) | ((ks[i] != rules.NEVER) & (k >= ks[i]))
+            lim_d = np.where(slipped, c.fall_distance, c.slip_distance)
+            lim_a = np.where(slipped, math.pi, slip_angle)
+            grow_d = np.maximum(d[rows] - d[rows - (w - 1)], 0.0)
+            grow_a = np.maximum(turn[rows] - turn[rows - (w - 1)], 0.0)
+            ok &= (trun[i, k] >= w) & (d[rows] + 2.0 * grow_d * remaining < lim_d)
+            ok &= turn[rows] + 2.0 * grow_a * remaining < lim_a
+            j = np.flatnonzero(ok)
+            if len(j):
+                out[i] = k[j[0]]
+        return out
 
     def _time(self, s: int, step: int) -> float:
         """[s] test time at the end of ``step`` (0-based, counted from the slot's reset)."""

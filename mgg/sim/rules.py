@@ -61,6 +61,26 @@ def slip_measure(pos: np.ndarray, quat: np.ndarray, pos0: np.ndarray, quat0: np.
                       2.0 * np.arccos(c) / angle)
 
 
+def rotation_vector(quat: np.ndarray, quat0: np.ndarray) -> np.ndarray:
+    """(n, K, 3) rotation vector [rad] that turns ``quat0`` (n, 4) into ``quat`` (n, K, 4)
+    (MuJoCo's w, x, y, z order); its norm is the turn :func:`turned` compares."""
+    w0, v0 = quat0[:, None, :1], -quat0[:, None, 1:]  # the conjugate of quat0
+    w, v = quat[..., :1], quat[..., 1:]
+    rw = w0 * w - np.sum(v0 * v, axis=-1, keepdims=True)
+    rv = w0 * v + w * v0 + np.cross(v0, v)
+    rv = np.where(rw < 0, -rv, rv)
+    s = np.linalg.norm(rv, axis=-1, keepdims=True)
+    angle = 2.0 * np.arctan2(s, np.abs(rw))
+    return np.where(s > 0, rv * (angle / np.where(s > 0, s, 1.0)), 0.0)
+
+
+def steady(x: np.ndarray, window: int, band: np.ndarray) -> np.ndarray:
+    """(m - window + 1,) for each window of ``window`` consecutive rows of ``x`` (m, D), in
+    order of its last row: every column stayed within its ``band`` (D,) (max - min < band)."""
+    w = np.lib.stride_tricks.sliding_window_view(x, window, axis=0)  # (m - window + 1, D, window)
+    return np.all(w.max(axis=2) - w.min(axis=2) < band, axis=1)
+
+
 def crossing(before: float, after: float) -> float:
     """Where between two steps (0: the earlier, 1: the later) a quantity linear between them,
     ``before`` < 1 <= ``after``, reaches 1."""
