@@ -223,3 +223,82 @@ def anneal(x0: np.ndarray, evaluate: Evaluate, bounds: Bounds, schedule: Schedul
     return AnnealResult(x=x, energy=energy, best_x=best_x, best_energy=best_e, window_x=win_x,
                         window_energy=win_e, accepted=accepted,
                         evaluations=n_eval)
+
+
+#: step of the finite differences of :func:`descend`, in units of each variable's max jump
+FD_STEP = 1e-3
+#: trial steps of :func:`descend` along the descent direction, as multiples of its step length
+_TRIALS = (2.0, 1.0, 0.25)
+
+
+@dataclass
+class DescentResult:
+    """States after :func:`descend`: (B, V) states, (B,) energies, evaluations made."""
+
+    x: np.ndarray
+    energy: np.ndarray
+    evaluations: int
+
+
+def descend(x0: np.ndarray, e0: np.ndarray, evaluate: Evaluate,
+            energy: Callable[[np.ndarray], np.ndarray], bounds: Bounds, iterations: int,
+            step: float = 0.02, tol: float = 0.0) -> DescentResult:
+    """A local descent of legal states x0 (B, V) with energies e0 (B,): steepest descent on
+    forward differences of the energy (``energy(x)`` -> (B,), no legality), each variable
+    scaled by its max jump; per iteration three steps along the direction (2, 1 and 1/4 times
+    the state's step length, in jump units) are evaluated with their legality and the lowest
+    legal one below the current energy is taken (the step length becomes the one taken),
+    otherwise the step length is quartered. A state stops early where a step gains ``tol`` or
+less. Deterministic; costs V energies and three
+    evaluations per state and iteration."""
+    x = np.array(x0, dtype=float, copy=True)
+    e = np.array(e0, dtype=float, copy=True)
+    b, v = x.shape
+    lo, hi, jump, circ = bounds.lower, bounds.upper, bounds.jump, bounds.circular
+    width = hi - lo
+    alpha = np.full(b, float(step))
+    n_eval = 0
+    rows = np.flatnonzero(np.isfinite(e))
+    for _ in range(iterations):
+        if len(rows) == 0:
+            break
+        xr = x[rows]
+        # forward differences (backward where the variable is at its upper bound)
+        h = FD_STEP * jump
+        sgn = np.where(xr + h > hi, -1.0, 1.0)  # (R, V)
+        probe = np.repeat(xr[:, None, :], v, axis=1)
+        idx = np.arange(v)
+        probe[:, idx, idx] += sgn * h
+        ep = energy(probe.reshape(-1, v)).reshape(len(rows), v)
+        n_eval += len(rows) * v
+        g = (ep - e[rows, None]) / (sgn * FD_STEP)  # d E / d (x / jump)
+        g = np.where(np.isfinite(g), g, 0.0)
+        gn = np.sqrt(np.einsum("rv,rv->r", g, g))
+        live = gn > 0
+        rows, g, gn, xr = rows[live], g[live], gn[live], xr[live]
+        if len(rows) == 0:
+            break
+        d = -(g / gn[:, None]) * jump  # (R, V), unit length in jump units
+        t = np.asarray(_TRIALS)
+        cand = xr[:, None, :] + (alpha[rows, None] * t[None, :])[..., None] * d[:, None, :]
+        cand = np.where(circ & (cand > hi), cand - width, cand)
+        cand = np.where(circ & (cand < lo), cand + width, cand)
+        cand = np.clip(cand, lo, hi)
+        ec, ok = evaluate(cand.reshape(-1, v))
+        n_eval += cand.shape[0] * cand.shape[1]
+        ec = np.where(ok, ec, np.inf).reshape(len(rows), len(t))
+        k = np.argmin(ec, axis=1)
+        best = ec[np.arange(len(rows)), k]
+        e_old = e[rows]
+        better = best < e_old
+        acc = rows[better]
+        x[acc] = cand[better, k[better]]
+        e[acc] = best[better]
+        gain = np.zeros(len(rows))
+        gain[better] = e_old[better] - best[better]
+        alpha[acc] = alpha[acc] * t[k[better]]
+        alpha[rows[~better]] *= 0.25
+        # a state stops where its step length has shrunk away or its last step gained little
+        go = (alpha[rows] > 1e-4) & (~better | (gain > tol))
+        rows = rows[go]
+    return DescentResult(x=x, energy=e, evaluations=n_eval)

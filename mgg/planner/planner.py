@@ -2,8 +2,10 @@
 
 One round runs ``cfg.chains`` annealing chains at once, each started from its own pose
 facing the object (a random surface point, the palm at a random standoff along the normal,
-a random turn about the palm normal, the fingers open). The best legal state of each chain is
-closed kinematically until contact, checked exactly against the object's convex parts (the
+a random turn about the palm normal, the fingers open). The best legal states of each chain
+are polished by a short local descent (finite-difference steepest descent of the same energy),
+their fingers opened where they rest inside the convex parts, and closed kinematically until
+contact, checked exactly against the object's convex parts (the
 geometry MuJoCo simulates), scored (energy terms) and de-duplicated against everything kept
 so far; the kept ones get their epsilon from where their geometry touches the object. Rounds repeat until ``num_candidates`` grasps are kept.
 
@@ -22,7 +24,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mgg.config import PlannerConfig
-from mgg.planner.annealing import Schedule, anneal
+from mgg.planner.annealing import Schedule, anneal, descend
 from mgg.planner.autograsp import autograsp, joint_dependence
 from mgg.planner.candidates import Candidates
 from mgg.planner.dedup import dedup
@@ -62,6 +64,13 @@ REJECTIONS = ("rejected_penetrating", "rejected_no_touch", "rejected_mujoco", "r
               "rejected_duplicate")
 #: how many times a planned pose that penetrates the convex parts is moved back before closing
 BACKOFF_EXACT = 2
+#: halvings of the opening fraction of a planned posture's penetrating fingers (open_to_legal)
+OPEN_BISECTIONS = 4
+#: iterations of the local descent of each annealed state before closing (0: none), and its
+#: first step length in units of the variables' max jumps (annealing.descend)
+DESCENT_ITERATIONS, DESCENT_STEP = 5, 0.02
+#: a state's descent stops once a step lowers its energy by this little or less
+DESCENT_TOL = 0.5
 #: the first round's guess of new candidates per chain, per state a chain gives
 YIELD_GUESS = 0.8
 #: how many times an illegal starting pose is pushed back along the surface normal
@@ -102,6 +111,12 @@ class GraspPlanner:
         self._driven_idx = di
         self.q_open = np.asarray(gripper.open_q(), dtype=float)
         self.q_close = np.asarray(gripper.close_q(), dtype=float)[di]
+        self._q_open_d = self.q_open[di]
+        vcs = gripper.spec.virtual_contacts
+        self._vc_body = np.array([self.kin.body_index(v.body) for v in vcs], dtype=int)
+        self._vc_pos = np.array([v.pos for v in vcs], dtype=float).reshape(-1, 3, 1)
+        self._vc_normal = np.array([v.normal for v in vcs], dtype=float).reshape(-1, 3, 1)
+        self._closing = np.abs(self.q_close - self._q_open_d) > 1e-12  # (D,) joints that close
         self.reach, self.finger_length = self._reach()
         self._fingers = self._finger_groups()
         self._jaw = self._jaw_geometry()
@@ -158,9 +173,23 @@ class GraspPlanner:
         legal = is_legal(pen, margin)
         total = np.full(len(legal), np.inf)
         if legal.any():
-            pts, nrm = self.kin.contacts(fk)
-            total[legal] = self.energy(pts[legal], nrm[legal], self.sdf_query).total
+            pts, nrm = self.contacts(fk.body_T[legal])
+            total[legal] = self.energy(pts, nrm, self.sdf_query).total
         return total, legal
+
+    def contacts(self, body_T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Virtual contacts (``Kinematics.contacts``) from body poses (B, nb, 4, 4): points
+        (B, C, 3) [m] and unit outward normals (B, C, 3), by stacked matrix products (a third of
+        the time of the einsum there; the annealer asks for them at every evaluation)."""
+        Tb = body_T[:, self._vc_body]
+        R = Tb[..., :3, :3]
+        return (R @ self._vc_pos)[..., 0] + Tb[..., :3, 3], (R @ self._vc_normal)[..., 0]
+
+    def energy_of(self, x: np.ndarray) -> np.ndarray:
+        """Energy (B,) of search states x (B, V), legal or not (the descent's differences)."""
+        fk = self.forward(self.space.base_T(x), self.space.driven(x))
+        pts, nrm = self.contacts(fk.body_T)
+        return self.energy(pts, nrm, self.sdf_query).total
 
     def exact_penetration(self, geom_T: np.ndarray, geom_mask: np.ndarray | None = None) -> np.ndarray:
         """(B, G) penetration [m] into the convex parts, both ways."""
@@ -218,6 +247,41 @@ class GraspPlanner:
             z = (base[rows] @ self.gripper.T_palm_in_base)[:, :3, 2]
             base[rows, :3, 3] -= (pen + margin)[:, None] * z
         return base
+
+    def open_to_legal(self, base: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """Driven joints (B, D) of planned postures whose fingers penetrate the convex parts,
+        opened just enough to be free: the joints that move a penetrating geom (and close when
+        grasping) go part of the way back to their open values, the least fraction found by
+        ``OPEN_BISECTIONS`` halvings (GraspIt!'s auto-open, as far as needed). The annealer's
+        coarse test lets a finger rest a few millimetres inside a part; closed from there it
+        could not move and the grasp was lost. Rows still penetrating when fully open (or
+        penetrating with the palm) are left as they are."""
+        margin = AUTOGRASP_MARGIN * self.cfg.collision_margin
+        pen = self.exact_penetration(self.kin.geom_T(self.forward(base, qd)))
+        bad_geom = pen > margin
+        joints = ((bad_geom.astype(float) @ self.dependence.astype(float)) > 0) & self._closing
+        rows = np.flatnonzero(joints.any(axis=1))
+        if len(rows) == 0:
+            return qd
+        J = joints[rows]
+        start, q_open = qd[rows], np.broadcast_to(self._q_open_d, (len(rows), qd.shape[1]))
+        geoms = (J.astype(float) @ self.dependence.T.astype(float)) > 0  # (R, G) geoms they move
+
+        def penetrates(f: np.ndarray, r: np.ndarray) -> np.ndarray:
+            q = np.where(J[r], start[r] + f[:, None] * (q_open[r] - start[r]), start[r])
+            p = self.exact_penetration(self.kin.geom_T(self.forward(base[rows[r]], q)))
+            return (np.where(geoms[r], p, 0.0) > margin).any(axis=1)
+
+        r = np.arange(len(rows))
+        r = r[~penetrates(np.ones(len(r)), r)]  # free when fully open
+        lo, hi = np.zeros(len(r)), np.ones(len(r))
+        for _ in range(OPEN_BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            bad = penetrates(mid, r)
+            lo, hi = np.where(bad, mid, lo), np.where(bad, hi, mid)
+        qd = qd.copy()
+        qd[rows[r]] = np.where(J[r], start[r] + hi[:, None] * (q_open[r] - start[r]), start[r])
+        return qd
 
     def _jaw_geometry(self) -> tuple[np.ndarray, float, np.ndarray] | None:
         """Two-finger grippers: the closing axis (3,) (unit, from the first finger's pads to the
@@ -287,15 +351,21 @@ class GraspPlanner:
         x0 = self.initial_states(n_chains, rng)
         res = anneal(x0, self.evaluate, self.space.bounds, self.schedule, rng,
                      tries=cfg.neighbor_tries, windows=cfg.states_per_chain)
-        t1 = time.perf_counter()
         if cfg.states_per_chain > 1:
             xs, es = res.window_x.reshape(-1, x0.shape[1]), res.window_energy.ravel()
         else:
             xs, es = res.best_x, res.best_energy
         ok = np.isfinite(es)
         x = xs[ok]
+        n_desc = 0
+        if DESCENT_ITERATIONS:
+            dres = descend(x, es[ok], self.evaluate, self.energy_of, self.space.bounds,
+                           DESCENT_ITERATIONS, DESCENT_STEP, DESCENT_TOL)
+            x, n_desc = dres.x, dres.evaluations
+        t1 = time.perf_counter()
         qd0 = self.space.driven(x)
         base = self.back_off(self.space.base_T(x), qd0)
+        qd0 = self.open_to_legal(base, qd0)
         qd, hit = autograsp(self.kin, self.exact_penetration, base, qd0, self.q_close,
                             AUTOGRASP_MARGIN * cfg.collision_margin, steps=cfg.autograsp_steps,
                             dependence=self.dependence, sweep=self.sweep_penetration)
@@ -343,7 +413,7 @@ class GraspPlanner:
             "energy": e.total, **{f"energy_{t}": v for t, v in e.terms.items()},
             "epsilon": eps, "contact_distance": d, "penetration": pen[idx]})
         info = {"chains": n_chains, "legal_states": int(ok.sum()), "kept": len(idx),
-                "evaluations": res.evaluations, "anneal_s": t1 - t0, "autograsp_s": t2 - t1,
+                "evaluations": res.evaluations + n_desc, "anneal_s": t1 - t0, "autograsp_s": t2 - t1,
                 "score_s": t3 - t2, **rejected}
         return cand, info
 
