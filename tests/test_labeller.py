@@ -343,3 +343,11 @@ def test_a_steady_object_ends_its_test_early_with_the_full_tests_label(franka):
     assert steady.steps[held].sum() < rest.steps[held].sum() < full.steps[held].sum()
     window = int(round(base.steady_time / base.timestep))
     assert (steady.steps[held] >= window).all()
+    # the window spans chunks: with the speed rule off, the steady rule alone ends every held
+    # grasp's test early whatever the chunk length, and with the same labels
+    for every in (1, 7, 100):
+        sim = dataclasses.replace(base, rest_time=0.0, check_every=every)
+        r = label_batch(build_scene(franka, box(), sim), poses, joints, disturbance=None)
+        np.testing.assert_array_equal(r.status, full.status)
+        np.testing.assert_array_equal(r.slip_time, full.slip_time)
+        assert (r.steps[held] < full.steps[held]).all(), (every, r.steps[held])

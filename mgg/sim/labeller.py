@@ -504,7 +504,7 @@ class Labeller:
                 continue
             h = len(sl.steady[s])
             xs = np.concatenate([sl.steady[s], x[i, v]])
-            sl.steady[s] = xs[len(xs) - (w - 1):] if w > 1 else xs[:0]
+            sl.steady[s] = xs[max(0, len(xs) - (w - 1)):]  # the rows the next windows need
             first = max(h, w - 1)  # rows of xs whose windows end in this chunk
             if len(xs) <= first:
                 continue
