@@ -27,8 +27,9 @@ paper) a disturbance test:
    release, or has touched the gripper at no step for ``contact_loss_time`` (the fall time is
    that of the first step without contact); it slipped at the first step it moved
    ``slip_distance`` or turned ``slip_angle``. A grasp whose object and joints have been at
-   rest (``rest_speed``) for ``rest_time`` is held, and so is one still touching after
-   ``test_time``; its fall time is ``test_time``.
+   rest (``rest_speed``) for ``rest_time``, or steady (within the ``steady_*`` bands for
+   ``steady_time``, drifting too slowly to slip by the end), is held, and so is one still
+   touching after ``test_time``; its fall time is ``test_time``.
 4. **disturbance** (held grasps, ``disturbance.enabled``): from the held state, a force on the
    object's centre of mass grows at ``rate`` along each of the palm frame's +-x, +-y, +-z in
    turn, the state restored before each, until the object slips (moves ``slip_distance``,
