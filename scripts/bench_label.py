@@ -31,12 +31,16 @@ import numpy as np
 
 
 def candidates(root: Path, pair: str, n: int):
-    from mgg.io.shards import read_shard
+    """The pair's palm poses and joints, read with plain h5py so that an earlier mgg (which
+    may not read this shard schema) labels the same candidates; the shard is verified first by
+    the current mgg (the parent process)."""
+    import h5py
 
     g, o = pair.split("/")
-    d = read_shard(root / g / f"{o}.h5")
-    n = n or d.num_grasps
-    return g, o, d.grasps["pose"][:n], d.grasps["joints"][:n]
+    with h5py.File(root / g / f"{o}.h5", "r") as f:
+        poses, joints = f["grasps/pose"][()], f["grasps/joints"][()]
+    n = n or len(poses)
+    return g, o, poses[:n], joints[:n]
 
 
 def scene_of(g: str, o: str):
@@ -165,6 +169,12 @@ def main() -> None:
     ap.add_argument("--old-only", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     pairs = args.pairs.split(",")
+    if not args.old_only:
+        from mgg.io.shards import read_shard
+
+        for p in pairs:  # a corrupt or foreign shard is refused here, before anything is timed
+            g, o = p.split("/")
+            read_shard(args.generate_dir / g / f"{o}.h5")
     if args.old_only:
         print(json.dumps({p: old_throughput(args.generate_dir, p, args.n, args.repeat) for p in pairs}))
         return
