@@ -318,6 +318,13 @@ def test_steady_windows_keep_every_column_within_its_band():
                                   [True, True, True, False])
     np.testing.assert_array_equal(rules.steady(x, 3, np.array([0.5, 1.0])),
                                   [True, False, False, False])
+    # against the definition, window by window, for odd and even lengths
+    rng = np.random.default_rng(2)
+    walk = np.cumsum(rng.normal(size=(240, 5)), axis=0) * 0.01
+    band = np.full(5, 0.15)
+    for w in (1, 2, 5, 100, 101):
+        want = [np.all(np.ptp(walk[r - w + 1:r + 1], axis=0) < band) for r in range(w - 1, 240)]
+        np.testing.assert_array_equal(rules.steady(walk, w, band), want)
 
 
 def test_a_steady_object_ends_its_test_early_with_the_full_tests_label(franka):
