@@ -251,8 +251,12 @@ class Labeller:
         while len(free) and pending:
             take = [pending.pop() for _ in range(min(len(free), len(pending)))]
             slots, starts = [], []
-            for s, g in zip(free, take, strict=False):
-                q = self._start(g, poses[g], None if joints is None else joints[g])
+            # the object's start poses of the whole group at once (a bad pose is refused below)
+            p = poses[take]
+            with np.errstate(all="ignore"):
+                world = self.scene.object_start_pose(np.where(np.isfinite(p), p, 0.0))
+            for s, g, w in zip(free, take, world, strict=False):
+                q = self._start(g, poses[g], None if joints is None else joints[g], w)
                 if q is not None:
                     slots.append(s)
                     starts.append(q)
@@ -261,8 +265,10 @@ class Labeller:
                     [g for g in take if self.res.status[g] == ""]))
             free = np.flatnonzero(self.sl.grasp < 0)
 
-    def _start(self, g: int, pose: np.ndarray, q: np.ndarray | None) -> np.ndarray | None:
-        """The start qpos of grasp g, or None (and its result) for a grasp not simulated."""
+    def _start(self, g: int, pose: np.ndarray, q: np.ndarray | None,
+               object_pose: np.ndarray) -> np.ndarray | None:
+        """The start qpos of grasp g (its object at ``object_pose`` in the world), or None (and
+        its result) for a grasp not simulated."""
         sc = self.scene
         try:
             q0 = initial_joints(sc, q, self.mode)
@@ -275,7 +281,7 @@ class Labeller:
             return self._unsimulated(g, f"pose quaternion of norm {norm:.3g}, not 1")
         qpos = np.array(sc.model.qpos0, dtype=float)
         qpos[sc.joint_qpos] = q0
-        qpos[sc.object_qpos:sc.object_qpos + 7] = sc.object_start_pose(pose)
+        qpos[sc.object_qpos:sc.object_qpos + 7] = object_pose
         self._q0[g] = q0
         return qpos
 
