@@ -9,7 +9,7 @@ import pytest
 
 from mgg.config import Config, override
 from mgg.grippers.primitives import primitive_sdf, primitive_surface_points
-from mgg.planner.annealing import Bounds, Schedule, anneal, cooling, ingber_draw, neighbors
+from mgg.planner.annealing import Bounds, Schedule, anneal, cooling, descend, ingber_draw, neighbors
 from mgg.planner.dedup import dedup, pose_distance
 from mgg.planner.energy import ContactEnergy
 from mgg.planner.parts import ConvexParts
@@ -118,6 +118,27 @@ def test_zero_temperature_annealing_never_raises_the_energy():
     assert np.all(res.energy <= e0)
     assert np.all(seen[-1][:, 0] > -0.5)  # never moved into the illegal region
     assert res.energy.mean() < 0.5 * e0.mean()
+
+
+def test_descent_lowers_the_energy_of_legal_states_and_stays_legal():
+    b = Bounds(lower=-np.ones(3), upper=np.ones(3), jump=np.full(3, 0.5),
+               circular=np.zeros(3, bool))
+    rng = np.random.default_rng(3)
+    x0 = rng.uniform(-0.4, 1, size=(64, 3))
+    e0, _ = _quadratic(x0)
+    res = descend(x0, e0, _quadratic, lambda x: _quadratic(x)[0], b, iterations=8)
+    e, legal = _quadratic(res.x)
+    assert np.all(legal) and np.allclose(e, res.energy)
+    assert np.all(res.energy <= e0) and res.energy.mean() < 0.5 * e0.mean()
+    # three trial steps and one difference per variable per state and iteration, at most
+    assert res.evaluations <= 8 * 64 * (3 + 3)
+    again = descend(x0, e0, _quadratic, lambda x: _quadratic(x)[0], b, iterations=8)
+    assert np.array_equal(again.x, res.x)  # deterministic
+    # a state with no legal energy is left alone
+    e_inf = e0.copy()
+    e_inf[0] = np.inf
+    out = descend(x0, e_inf, _quadratic, lambda x: _quadratic(x)[0], b, iterations=3)
+    assert np.array_equal(out.x[0], x0[0])
 
 
 def test_positive_temperature_can_go_uphill():
@@ -555,6 +576,61 @@ def test_back_off_moves_penetrating_poses_out_along_the_approach(cube):
     d = np.einsum("ij,ij->i", out[moved, :3, 3] - pushed[moved, :3, 3], z[moved])
     assert np.all(d < 0)
     assert np.allclose(out[:, :3, :3], pushed[:, :3, :3])
+
+
+def test_penetrating_fingers_are_opened_just_enough(cube):
+    from mgg.grippers.registry import get_gripper
+    from mgg.planner.planner import AUTOGRASP_MARGIN, GraspPlanner
+
+    cfg = Config().planner
+    planner = GraspPlanner(get_gripper("barrett"), cube, cfg)
+    margin = AUTOGRASP_MARGIN * cfg.collision_margin
+    x = planner.initial_states(64, np.random.default_rng(7))
+    base = planner.space.base_T(x)
+    qd_open = planner.space.driven(x)
+    # the fingers closed a long way (many into the cube), the spread as planned
+    qd = qd_open + np.linspace(0.2, 0.9, len(x))[:, None] * (planner.q_close - qd_open)
+
+    def finger_pen(q):
+        pen = planner.exact_penetration(planner.kin.geom_T(planner.forward(base, q)))
+        moved = planner.dependence[:, planner._closing].any(axis=1)
+        return pen[:, moved].max(axis=1)
+
+    before = finger_pen(qd)
+    out = planner.open_to_legal(base, qd)
+    after = finger_pen(out)
+    bad = before > margin
+    fixable = bad & (finger_pen(qd_open) <= margin)  # free when fully open
+    assert fixable.sum() > 5 and (~bad).sum() > 5
+    assert np.all(after[fixable] <= margin)
+    assert np.array_equal(out[~bad], qd[~bad])  # the free ones as they were
+    # only toward open, and not all the way where part of the way is enough
+    assert np.all(np.abs(out - qd_open) <= np.abs(qd - qd_open) + 1e-12)
+    assert np.any(np.abs(out[fixable] - qd_open[fixable]).max(axis=1) > 1e-3)
+
+
+def test_grasps_mujoco_refuses_are_eased_back_along_the_closing_path(cube):
+    from mgg.grippers.registry import get_gripper
+    from mgg.planner.planner import GraspPlanner
+
+    cfg = Config().planner
+    planner = GraspPlanner(get_gripper("franka"), cube, cfg)
+    rng = np.random.default_rng(8)
+    x = planner.initial_states(64, rng)
+    base = planner.space.base_T(x)
+    start = planner.space.driven(x)
+    closed = np.broadcast_to(planner.q_close, start.shape).copy()  # fully closed: through the cube
+    full = planner.kin.full_from_driven
+    mj_closed = planner.mujoco_check.penetration(full(closed), base)
+    mj_start = planner.mujoco_check.penetration(full(start), base)
+    rows = np.flatnonzero((mj_closed > cfg.collision_margin) & (mj_start <= cfg.collision_margin))
+    assert len(rows) > 5
+    q, mj = planner._ease(base[rows], start[rows], closed[rows])
+    assert np.all(mj <= cfg.collision_margin)
+    assert np.allclose(mj, planner.mujoco_check.penetration(full(q), base[rows]))
+    # on the path from the start to the closed joints, short of the closed ones
+    f = (q - start[rows]) / (closed[rows] - start[rows])
+    assert np.allclose(f, f[:, :1]) and np.all((f >= 0) & (f < 1))
 
 
 def test_kept_franka_candidates_touch_with_both_pads(franka_shard):

@@ -62,6 +62,20 @@ PAIR_APPROACHES = 6
 #: why closed states were not kept (counts in the plan's stats, and so in the shard's attributes)
 REJECTIONS = ("rejected_penetrating", "rejected_no_touch", "rejected_mujoco", "rejected_one_finger",
               "rejected_duplicate")
+#: what each rejection means, for the log of a pair that falls short
+REJECTION_REASONS = {
+    "rejected_penetrating": "penetrating: the closed grasp is inside the convex parts deeper "
+                            "than planner.collision_margin",
+    "rejected_no_touch": "no touch: the fingers closed without touching the object",
+    "rejected_mujoco": "MuJoCo: MuJoCo's collision detection finds the closed grasp deeper "
+                       "than planner.collision_margin",
+    "rejected_one_finger": "one finger: only one finger's virtual contacts within "
+                           "planner.contact_threshold (a two-finger grasp needs both)",
+    "rejected_duplicate": "duplicates: the new grasps are near-duplicates of kept ones "
+                          "(planner.dedup_threshold)"}
+#: the automatic round limit: rounds go on past the usual number while a round still adds
+#: MIN_YIELD new candidates per chain, up to EXTRA_ROUNDS times that number
+MIN_YIELD, EXTRA_ROUNDS = 0.02, 4
 #: how many times a planned pose that penetrates the convex parts is moved back before closing
 BACKOFF_EXACT = 2
 #: halvings of the opening fraction of a planned posture's penetrating fingers (open_to_legal)
@@ -71,6 +85,8 @@ OPEN_BISECTIONS = 4
 DESCENT_ITERATIONS, DESCENT_STEP = 5, 0.02
 #: a state's descent stops once a step lowers its energy by this little or less
 DESCENT_TOL = 0.5
+#: halvings of the closing path of a grasp MuJoCo refuses (_ease)
+EASE_BISECTIONS = 4
 #: the first round's guess of new candidates per chain, per state a chain gives
 YIELD_GUESS = 0.8
 #: how many times an illegal starting pose is pushed back along the surface normal
@@ -283,6 +299,24 @@ class GraspPlanner:
         qd[rows[r]] = np.where(J[r], start[r] + hi[:, None] * (q_open[r] - start[r]), start[r])
         return qd
 
+    def _ease(self, base: np.ndarray, start: np.ndarray, closed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Closed grasps that MuJoCo finds deeper than the margin, eased back: the driven joints
+        (B, D) go back along the closing path (from ``start`` to ``closed``) to the largest
+        fraction MuJoCo accepts, found by ``EASE_BISECTIONS`` halvings. The exact test samples a
+        large flat pad (an H5 or a Franka pad) coarsely, and where a part's ridge meets a pad
+        MuJoCo's depth is the separating distance, larger than any sample's depth: such grasps
+        stopped a few tenths of a millimetre too late. Returns the joints and MuJoCo's depth
+        (B,) there (still above the margin where even ``start`` is refused)."""
+        margin = self.cfg.collision_margin
+        lo, hi = np.zeros(len(base)), np.ones(len(base))
+        for _ in range(EASE_BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            q = start + mid[:, None] * (closed - start)
+            bad = self.mujoco_check.penetration(self.kin.full_from_driven(q), base) > margin
+            lo, hi = np.where(bad, lo, mid), np.where(bad, mid, hi)
+        q = start + lo[:, None] * (closed - start)
+        return q, self.mujoco_check.penetration(self.kin.full_from_driven(q), base)
+
     def _jaw_geometry(self) -> tuple[np.ndarray, float, np.ndarray] | None:
         """Two-finger grippers: the closing axis (3,) (unit, from the first finger's pads to the
         second's), the opening between the pads [m] and the point between them (3,), in the
@@ -384,8 +418,13 @@ class GraspPlanner:
         if self.mujoco_check is not None and keep.any():
             k = np.flatnonzero(keep)
             mj = self.mujoco_check.penetration(self.kin.full_from_driven(qd[k]), base[k])
+            eased = mj > cfg.collision_margin
+            if eased.any():
+                ke = k[eased]
+                qd[ke], mj[eased] = self._ease(base[ke], qd0[ke], qd[ke])
+                pen[ke] = self.exact_penetration(self.kin.geom_T(self.forward(base[ke], qd[ke]))).max(axis=1)
             pen[k] = np.maximum(pen[k], mj)
-            keep[k] = mj <= cfg.collision_margin
+            keep[k] = (mj <= cfg.collision_margin) & (pen[k] <= cfg.collision_margin)
         idx = np.flatnonzero(keep)
         rejected["rejected_mujoco"] -= len(idx)
         rejected["rejected_one_finger"] = len(idx)
@@ -514,7 +553,12 @@ class GraspPlanner:
         kept: list[Candidates] = []
         kept_T = np.zeros((0, 4, 4))
         have = 0
-        max_rounds = cfg.max_rounds or (4 * math.ceil(num / cfg.chains) + 4)
+        # auto: 4 rounds' worth of chains per round needed at full yield, plus 4; past that,
+        # rounds go on (up to 4 times as many) while each still adds at least MIN_YIELD new
+        # candidates per chain: a gripper that grasps the object rarely (the H5 on the mug's
+        # rim and handle) still reaches its number, one that cannot grasp it stops
+        soft_rounds = 4 * math.ceil(num / cfg.chains) + 4
+        max_rounds = cfg.max_rounds or EXTRA_ROUNDS * soft_rounds
         stats = {"requested": num, "rounds": 0, "chains": 0, "evaluations": 0, "anneal_s": 0.0,
                  "autograsp_s": 0.0, "score_s": 0.0, "dedup_s": 0.0, "closed_legal": 0,
                  "legal_states": 0, "surplus": 0, **dict.fromkeys(REJECTIONS, 0)}
@@ -524,6 +568,8 @@ class GraspPlanner:
         yield_rate = YIELD_GUESS * max(cfg.states_per_chain, 1)
         t_start = time.perf_counter()
         while have < num and stats["rounds"] < max_rounds:
+            if not cfg.max_rounds and stats["rounds"] >= soft_rounds and yield_rate < MIN_YIELD:
+                break
             need = num - have
             n_chains = int(min(cfg.chains, max(32, math.ceil(1.2 * need / max(yield_rate, 0.02)))))
             cand, info = self.round(n_chains, rng)
@@ -555,12 +601,18 @@ class GraspPlanner:
             if progress is not None:
                 progress(have, num)
         stats["seconds"] = time.perf_counter() - t_start
+        stats["shortfall"] = num - have
         if have < num:
             why = ", ".join(f"{stats[k]} {k.removeprefix('rejected_').replace('_', ' ')}"
                             for k in REJECTIONS)
-            log.warning("%s on %s: only %d of %d candidates after %d rounds (max_rounds); of "
-                        "%d annealed states closed, rejected: %s", self.gripper.name,
-                        self.obj.id, have, num, stats["rounds"], stats["legal_states"], why)
+            main = max(REJECTIONS, key=lambda k: stats[k])
+            stop = ("max_rounds" if stats["rounds"] >= max_rounds else
+                    f"the last round added {yield_rate:.3f} new candidates per chain, "
+                    f"under {MIN_YIELD}")
+            log.warning("%s on %s: only %d of %d candidates after %d rounds (%s); of %d "
+                        "annealed states closed, rejected: %s; mostly %s", self.gripper.name,
+                        self.obj.id, have, num, stats["rounds"], stop, stats["legal_states"], why,
+                        REJECTION_REASONS[main])
         if not kept:
             contacts = self.kin.contacts(self.kin.forward(self.q_open[None]))[0].shape[1]
             return Candidates.empty(len(self.kin.joint_names), contacts, stats)
