@@ -47,8 +47,15 @@ def main() -> None:
                     help="disturbance.rate [N/s] (default: the config's)")
     ap.add_argument("--onset-speed", type=float, default=None,
                     help="disturbance.onset_speed [m/s] (default: the config's; 0: off)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a simulation setting for every run, e.g. --set steady_time=0; repeatable")
     args = ap.parse_args()
     base = Config()
+    if args.set:
+        from label_study import parse_sets  # this script's folder is on the path
+
+        base = dataclasses.replace(base, simulation=dataclasses.replace(base.simulation,
+                                                                        **parse_sets(args.set)))
     if args.rate is not None:
         base = dataclasses.replace(base, disturbance=dataclasses.replace(base.disturbance, rate=args.rate))
     if args.onset_speed is not None:
