@@ -72,8 +72,10 @@ def test_check_interval_batch_and_threads_change_no_label(franka):
         np.testing.assert_array_equal(r.fall_time, ref.fall_time)
         np.testing.assert_array_equal(r.slip_time, ref.slip_time)
         np.testing.assert_array_equal(r.contact_joints, ref.contact_joints)
-        # the disturbance starts from the held state at the end of a chunk: within a few ramp steps
-        np.testing.assert_allclose(r.disturbance, ref.disturbance, atol=20 * 0.002 * dist.rate)
+        # the disturbance starts from the state at the step the grasp was held, whatever the
+        # chunk: the same forces
+        np.testing.assert_array_equal(r.disturbance, ref.disturbance)
+        np.testing.assert_array_equal(r.robustness, ref.robustness)
 
 
 def test_a_gripper_starting_inside_the_object_is_penetrating(franka):

@@ -46,6 +46,7 @@ class Trace:
     qvel: np.ndarray
     sensordata: np.ndarray
     warning: np.ndarray
+    state: Any = None  # backend-specific per-step state (n, K, ...) for snapshot_at, or None
 
 
 class Backend(ABC):
@@ -81,6 +82,13 @@ class Backend(ABC):
     @abstractmethod
     def restore(self, slots: np.ndarray, snapshot: Any) -> None:
         """Put worlds ``slots`` back in the state a :meth:`snapshot` of the same slots took."""
+
+    @abstractmethod
+    def snapshot_at(self, slot: int, trace: Trace, row: int, k: int) -> Any:
+        """A snapshot (for :meth:`restore`) of world ``slot`` as it was after step ``k`` of
+        the chunk whose ``trace`` (row ``row`` is this world) the last :meth:`step` returned:
+        the same whatever the chunk's length, so a test that starts from it does not depend
+        on where the chunk ended."""
 
     def close(self) -> None:  # noqa: B027  (optional: most backends hold nothing to release)
         """Release threads and device memory (the backend is not used after)."""

@@ -488,7 +488,7 @@ class Labeller:
             elif e == 2 or (e == 4 and lost[i, k] > 0):
                 self._fell(s, steps[i, k] - lost[i, k] + 1)
             else:
-                self._held(i, s, tr)
+                self._held(i, s, tr, k)
 
     def _steady(self, act: np.ndarray, steps: np.ndarray, tr: Trace, valid: np.ndarray,
                 trun: np.ndarray, ks: np.ndarray) -> np.ndarray:
@@ -543,7 +543,10 @@ class Labeller:
         slip = self._time(s, sl.slip[s]) if 0 <= sl.slip[s] <= at else t
         self._finish(s, FELL, fall=t, slip=slip)
 
-    def _held(self, i: int, s: int, tr: Trace) -> None:
+    def _held(self, i: int, s: int, tr: Trace, k: int) -> None:
+        """Grasp in slot s (row i of the chunk's trace) held at the chunk's step k; with the
+        disturbance test on, it starts from the state after that step (restored: the slot ran
+        on to the chunk's end), so its forces do not depend on where the chunk ended."""
         sl = self.sl
         slip = self._time(s, sl.slip[s]) if sl.slip[s] >= 0 else -1.0
         if self.dist is None:
@@ -551,11 +554,12 @@ class Labeller:
             return
         g = sl.grasp[s]
         self.res.status[g], self.res.fall_time[g], self.res.slip_time[g] = HELD, self.cfg.test_time, slip
+        sl.snapshot[s] = self.be.snapshot_at(s, tr, i, k)
+        self.be.restore(np.array([s]), sl.snapshot[s])
+        sl.step[s] = sl.dist_start[s] = sl.step[s] - (tr.qpos.shape[1] - 1 - k)
         self._note(s, disturb=[])
-        sl.snapshot[s] = self.be.snapshot(np.array([s]))
-        sl.dist_start[s] = sl.step[s]
         a = self.scene.object_qpos
-        sl.pos0[s], sl.quat0[s] = tr.qpos[i, -1, a:a + 3], tr.qpos[i, -1, a + 3:a + 7]
+        sl.pos0[s], sl.quat0[s] = tr.qpos[i, k, a:a + 3], tr.qpos[i, k, a + 3:a + 7]
         sl.direction[s] = 0
         sl.lost_run[s] = 0
         sl.onset[s] = -1
@@ -678,7 +682,8 @@ def _rows(tr: Trace, mask: np.ndarray) -> Trace:
         return tr
     from mgg.sim.backend import Trace
 
-    return Trace(tr.qpos[mask], tr.qvel[mask], tr.sensordata[mask], tr.warning[mask])
+    return Trace(tr.qpos[mask], tr.qvel[mask], tr.sensordata[mask], tr.warning[mask],
+                 None if tr.state is None else tr.state[mask])
 
 
 def default_jobs() -> int:

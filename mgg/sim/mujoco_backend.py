@@ -57,6 +57,7 @@ class MujocoBackend(Backend):
         self._nc = self._mquat + 4 * m.nmocap
         self._mocap = np.zeros((self.slots, 7 * m.nmocap))  # every slot's mocap poses
         self._warn = [int(getattr(mujoco.mjtWarning, w)) for w in _WARNINGS]
+        self._scratch = None  # an MjData for snapshot_at
 
     # -- one slot -----------------------------------------------------------------------
     def _roll(self, worker: int, slot: int, control: np.ndarray, state: np.ndarray,
@@ -121,13 +122,25 @@ class MujocoBackend(Backend):
         warnings = self._map(one, np.asarray(slots))
         q0 = self._qpos0
         return Trace(qpos=state[:, :, q0:q0 + m.nq], qvel=state[:, :, q0 + m.nq:q0 + m.nq + m.nv],
-                     sensordata=sens, warning=np.array(warnings, dtype=object))
+                     sensordata=sens, warning=np.array(warnings, dtype=object), state=state)
 
     def snapshot(self, slots: np.ndarray) -> Any:
         mj, m = self._mj, self.model
         out = np.empty((len(slots), mj.mj_stateSize(m, self._whole)))
         for i, s in enumerate(slots):
             mj.mj_getState(m, self.datas[int(s)], out[i], self._whole)
+        return out
+
+    def snapshot_at(self, slot: int, trace: Trace, row: int, k: int) -> Any:
+        mj, m = self._mj, self.model
+        if self._scratch is None:
+            self._scratch = mj.MjData(m)
+        d = self._scratch
+        mj.mj_copyData(d, m, self.datas[int(slot)])  # the slot's inputs (targets, weld, anchor)
+        mj.mj_setState(m, d, trace.state[row, k], self._full)
+        d.qacc_warmstart[:] = 0.0  # the solver's start is not the state's: the same for any chunk
+        out = np.empty((1, mj.mj_stateSize(m, self._whole)))
+        mj.mj_getState(m, d, out[0], self._whole)
         return out
 
     def restore(self, slots: np.ndarray, snapshot: Any) -> None:

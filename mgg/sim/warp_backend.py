@@ -272,6 +272,18 @@ class WarpBackend(Backend):
         snap["_ctrl"] = self._ctrl[slots].copy()
         return snap
 
+    def snapshot_at(self, slot: int, trace: Trace, row: int, k: int) -> Any:
+        # the chunk's end, with the positions, velocities and time of step k and no solver
+        # warm start (the scene's actuators have no activation state)
+        snap = self.snapshot(np.array([slot]))
+        snap["qpos"][0] = trace.qpos[row, k]
+        snap["qvel"][0] = trace.qvel[row, k]
+        if "qacc_warmstart" in snap:
+            snap["qacc_warmstart"][0] = 0.0
+        if "time" in snap:
+            snap["time"][0] -= (trace.qpos.shape[1] - 1 - k) * float(self.model.opt.timestep)
+        return snap
+
     def restore(self, slots: np.ndarray, snapshot: Any) -> None:
         slots = np.asarray(slots, dtype=np.int64)
         with wp.ScopedDevice(self.device):
