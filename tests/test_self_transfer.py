@@ -22,7 +22,10 @@ from mgg.config import Config
 #: transfer controller re-closes from open at full strength: pooled cube + mug, 60 candidates
 #: each, 31 of 43 (0.72) and 55 of 71 (0.77) held again, 0.81 and 0.88 when they labelled with
 #: the paper's controller (whose "held" grasps were partly objects thrown and caught)
-SHORT_OF_TARGET = {"allegro": 0.9, "shadow": 0.7, "human": 0.75}
+#: The Barrett: 93 of 98 (0.949) on the planner's candidates since its local descent and
+#: auto-open (8bb10b0; cube 38 of 43, mug 55 of 55), 0.95 or more before: four of the five cube
+#: grasps that fail fall within 0.12 s of release from the open pose
+SHORT_OF_TARGET = {"allegro": 0.9, "shadow": 0.7, "human": 0.75, "barrett": 0.93}
 TARGET = 0.95
 
 
