@@ -35,6 +35,7 @@ VARIANTS = {
     "pyramidal": {"cone": "pyramidal"},
     "full_length": {"rest_time": 0.0, "steady_time": 0.0},
     "rest_only": {"steady_time": 0.0},
+    "joint_band_2mrad": {"steady_joint_band": 0.002},
     "check_1": {"check_every": 1},
     "check_2": {"check_every": 2},
     "check_5": {"check_every": 5},
