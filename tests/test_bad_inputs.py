@@ -105,6 +105,7 @@ def _inputs(w: Path, gen: Path, lab: Path) -> None:
     (w / "cone.toml").write_text("[simulation]\ncone = 'round'\n")
     (w / "release.toml").write_text("[simulation]\ntransfer_release = 'bogus'\n")
     (w / "onset.toml").write_text("[disturbance]\nonset_speed = -1\n")
+    (w / "steady.toml").write_text("[simulation]\nsteady_band = 0\n")
     (w / "syntax.toml").write_text("[planner\nnum_candidates = 10\n")
     (w / "afile").write_text("a file, not a folder\n")
 
@@ -198,6 +199,8 @@ CASES = [
      "simulation.transfer_release = 'bogus' is not allowed", ""),
     ("onset-speed-negative", ["run", "-c", "{w}/onset.toml", "--out", "{w}/new"],
      "disturbance.onset_speed = -1.0 is out of range", ""),
+    ("steady-band-zero", ["run", "-c", "{w}/steady.toml", "--out", "{w}/new"],
+     "simulation.steady_band = 0", ""),
     ("seed-text", ["generate", "--grippers", "franka", "--objects", "{w}/cube_set", "--seed", "text",
                    "--out", "{w}/new"], "'text' is not a valid integer", ""),
     ("seed-negative", ["generate", "--grippers", "franka", "--objects", "{w}/cube_set", "--seed", "-1",
