@@ -170,10 +170,16 @@ class Kinematics:
 
     def contacts(self, fk: FK) -> tuple[np.ndarray, np.ndarray]:
         """Virtual contacts in the world: points (B, C, 3) [m] and unit outward normals (B, C, 3)."""
-        Tb = fk.body_T[:, self._vc_body]  # (B, C, 4, 4)
-        pts = np.einsum("bcij,cj->bci", Tb[..., :3, :3], self._vc_pos) + Tb[..., :3, 3]
-        nrm = np.einsum("bcij,cj->bci", Tb[..., :3, :3], self._vc_normal)
-        return pts, nrm
+        return self.contacts_of(fk.body_T)
+
+    def contacts_of(self, body_T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`contacts` from body poses (B, nb, 4, 4) (a subset of an FK's rows, say), by
+        stacked matrix products (a third of the time of an einsum; the planner's annealer asks
+        for them at every evaluation)."""
+        Tb = body_T[:, self._vc_body]  # (B, C, 4, 4)
+        R = Tb[..., :3, :3]
+        return ((R @ self._vc_pos[:, :, None])[..., 0] + Tb[..., :3, 3],
+                (R @ self._vc_normal[:, :, None])[..., 0])
 
     def geom_T(self, fk: FK) -> np.ndarray:
         """World poses (B, G, 4, 4) of ``collision_geoms``."""

@@ -128,10 +128,6 @@ class GraspPlanner:
         self.q_open = np.asarray(gripper.open_q(), dtype=float)
         self.q_close = np.asarray(gripper.close_q(), dtype=float)[di]
         self._q_open_d = self.q_open[di]
-        vcs = gripper.spec.virtual_contacts
-        self._vc_body = np.array([self.kin.body_index(v.body) for v in vcs], dtype=int)
-        self._vc_pos = np.array([v.pos for v in vcs], dtype=float).reshape(-1, 3, 1)
-        self._vc_normal = np.array([v.normal for v in vcs], dtype=float).reshape(-1, 3, 1)
         self._closing = np.abs(self.q_close - self._q_open_d) > 1e-12  # (D,) joints that close
         self.reach, self.finger_length = self._reach()
         self._fingers = self._finger_groups()
@@ -189,22 +185,14 @@ class GraspPlanner:
         legal = is_legal(pen, margin)
         total = np.full(len(legal), np.inf)
         if legal.any():
-            pts, nrm = self.contacts(fk.body_T[legal])
+            pts, nrm = self.kin.contacts_of(fk.body_T[legal])
             total[legal] = self.energy(pts, nrm, self.sdf_query).total
         return total, legal
-
-    def contacts(self, body_T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Virtual contacts (``Kinematics.contacts``) from body poses (B, nb, 4, 4): points
-        (B, C, 3) [m] and unit outward normals (B, C, 3), by stacked matrix products (a third of
-        the time of the einsum there; the annealer asks for them at every evaluation)."""
-        Tb = body_T[:, self._vc_body]
-        R = Tb[..., :3, :3]
-        return (R @ self._vc_pos)[..., 0] + Tb[..., :3, 3], (R @ self._vc_normal)[..., 0]
 
     def energy_of(self, x: np.ndarray) -> np.ndarray:
         """Energy (B,) of search states x (B, V), legal or not (the descent's differences)."""
         fk = self.forward(self.space.base_T(x), self.space.driven(x))
-        pts, nrm = self.contacts(fk.body_T)
+        pts, nrm = self.kin.contacts(fk)
         return self.energy(pts, nrm, self.sdf_query).total
 
     def exact_penetration(self, geom_T: np.ndarray, geom_mask: np.ndarray | None = None) -> np.ndarray:
