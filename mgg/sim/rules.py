@@ -64,10 +64,10 @@ def slip_measure(pos: np.ndarray, quat: np.ndarray, pos0: np.ndarray, quat0: np.
 def rotation_vector(quat: np.ndarray, quat0: np.ndarray) -> np.ndarray:
     """(n, K, 3) rotation vector [rad] that turns ``quat0`` (n, 4) into ``quat`` (n, K, 4)
     (MuJoCo's w, x, y, z order); its norm is the turn :func:`turned` compares."""
-    w0, v0 = quat0[:, None, :1], -quat0[:, None, 1:]  # the conjugate of quat0
-    w, v = quat[..., :1], quat[..., 1:]
-    rw = w0 * w - np.sum(v0 * v, axis=-1, keepdims=True)
-    rv = w0 * v + w * v0 + np.cross(v0, v)
+    from mgg.transforms import quat_multiply
+
+    r = quat_multiply(quat0[:, None] * np.array([1.0, -1.0, -1.0, -1.0]), quat)  # conj(q0) q
+    rw, rv = r[..., :1], r[..., 1:]
     rv = np.where(rw < 0, -rv, rv)
     s = np.linalg.norm(rv, axis=-1, keepdims=True)
     angle = 2.0 * np.arctan2(s, np.abs(rw))
