@@ -500,38 +500,38 @@ class Labeller:
         (of the fall distance once it has slipped)."""
         sc, sl, c, w = self.scene, self.sl, self.cfg, self.n.steady
         a = sc.object_qpos
-        pos0, quat0 = sl.pos0[act], sl.quat0[act]
-        rot = rules.rotation_vector(tr.qpos[:, :, a + 3:a + 7], quat0)
+        n, K = valid.shape
+        rot = rules.rotation_vector(tr.qpos[:, :, a + 3:a + 7], sl.quat0[act])
         x = np.concatenate([tr.qpos[:, :, a:a + 3], rot, tr.qpos[:, :, sc.joint_qpos]], axis=2)
-        slip_angle = math.radians(c.slip_angle)
-        out = np.full(len(act), rules.NEVER)
+        # every grasp's rows in test order: its last w - 1 test steps of earlier chunks (right
+        # aligned; ``have`` marks the rows there are), then this chunk's steps (its test steps
+        # are one range of them, the whole chunk once the test has begun in an earlier one)
+        xs = np.zeros((n, w - 1 + K, x.shape[2]))
+        have = np.zeros((n, w - 1 + K), dtype=bool)
         for i, s in enumerate(act):
-            v = np.flatnonzero(valid[i])
-            if not len(v):
-                continue
             h = len(sl.steady[s])
-            xs = np.concatenate([sl.steady[s], x[i, v]])
-            sl.steady[s] = xs[max(0, len(xs) - (w - 1)):]  # the rows the next windows need
-            first = max(h, w - 1)  # rows of xs whose windows end in this chunk
-            if len(xs) <= first:
-                continue
-            ok = rules.steady(xs, w, self.steady_band)[first - (w - 1):]
-            rows = np.arange(first, len(xs))
-            k = v[rows - h]  # the chunk's step of each window's last row
-            d = np.linalg.norm(xs[:, :3] - pos0[i], axis=1)
-            turn = np.linalg.norm(xs[:, 3:6], axis=1)
-            remaining = (sl.end[s] - 1 - steps[i, k]) / max(w - 1, 1)
-            slipped = (sl.slip[s] >= 0) | ((ks[i] != rules.NEVER) & (k >= ks[i]))
-            lim_d = np.where(slipped, c.fall_distance, c.slip_distance)
-            lim_a = np.where(slipped, math.pi, slip_angle)
-            grow_d = np.maximum(d[rows] - d[rows - (w - 1)], 0.0)
-            grow_a = np.maximum(turn[rows] - turn[rows - (w - 1)], 0.0)
-            ok &= (trun[i, k] >= w) & (d[rows] + 2.0 * grow_d * remaining < lim_d)
-            ok &= turn[rows] + 2.0 * grow_a * remaining < lim_a
-            j = np.flatnonzero(ok)
-            if len(j):
-                out[i] = k[j[0]]
-        return out
+            if h:
+                xs[i, w - 1 - h:w - 1] = sl.steady[s]
+                have[i, w - 1 - h:w - 1] = True
+        xs[:, w - 1:] = x
+        have[:, w - 1:] = valid
+        for i, s in enumerate(act):
+            sl.steady[s] = xs[i][have[i]][-(w - 1):] if w > 1 else xs[i, :0]  # the next windows' rows
+        # the windows that end at each step of the chunk: all w rows are test steps
+        full = rules.runs(have, np.zeros(n, dtype=int))[:, w - 1:] >= w
+        ok = full & rules.steady(xs, w, self.steady_band)
+        d = np.linalg.norm(xs[:, :, :3] - sl.pos0[act][:, None], axis=-1)
+        turn = np.linalg.norm(xs[:, :, 3:6], axis=-1)
+        k = np.arange(K)
+        remaining = (sl.end[act][:, None] - 1 - steps) / max(w - 1, 1)
+        slipped = (sl.slip[act] >= 0)[:, None] | ((ks != rules.NEVER)[:, None] & (k >= ks[:, None]))
+        lim_d = np.where(slipped, c.fall_distance, c.slip_distance)
+        lim_a = np.where(slipped, math.pi, math.radians(c.slip_angle))
+        grow_d = np.maximum(d[:, w - 1:] - d[:, :K], 0.0)
+        grow_a = np.maximum(turn[:, w - 1:] - turn[:, :K], 0.0)
+        ok &= (trun >= w) & (d[:, w - 1:] + 2.0 * grow_d * remaining < lim_d)
+        ok &= turn[:, w - 1:] + 2.0 * grow_a * remaining < lim_a
+        return rules.first_true(ok)
 
     def _time(self, s: int, step: int) -> float:
         """[s] test time at the end of ``step`` (0-based, counted from the slot's reset)."""

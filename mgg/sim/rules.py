@@ -75,15 +75,16 @@ def rotation_vector(quat: np.ndarray, quat0: np.ndarray) -> np.ndarray:
 
 
 def steady(x: np.ndarray, window: int, band: np.ndarray) -> np.ndarray:
-    """(m - window + 1,) for each window of ``window`` consecutive rows of ``x`` (m, D), in
-    order of its last row: every column stayed within its ``band`` (D,) (max - min < band)."""
+    """(..., m - window + 1) for each window of ``window`` consecutive rows of ``x`` (..., m,
+    D), in order of its last row: every column stayed within its ``band`` (D,) (max - min <
+    band)."""
     from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
     # running extremes over the rows [i - window + 1, i], O(m D) whatever the window
     origin = (window - 1) // 2  # scipy: a positive origin moves the window back
-    hi = maximum_filter1d(x, window, axis=0, origin=origin)[window - 1:]
-    lo = minimum_filter1d(x, window, axis=0, origin=origin)[window - 1:]
-    return np.all(hi - lo < band, axis=1)
+    hi = maximum_filter1d(x, window, axis=-2, origin=origin)[..., window - 1:, :]
+    lo = minimum_filter1d(x, window, axis=-2, origin=origin)[..., window - 1:, :]
+    return np.all(hi - lo < band, axis=-1)
 
 
 def crossing(before: float, after: float) -> float:
