@@ -1,5 +1,6 @@
 """The planner's compiled kernels (numba, optional) against their NumPy code: bit-identical
-distances, normals and penetrations, and the same candidates for a seed either way. Without
+distances, normals and penetrations, and the same candidates for a seed either way (epsilon, from
+the nearest-facet kernel or from Qhull, to 1e-9; tests/test_planner_epsilon.py). Without
 numba the comparisons are skipped; the NumPy code is still checked against the object's own
 distance field."""
 
@@ -106,7 +107,12 @@ def test_same_candidates_with_and_without_numba(mug, monkeypatch):
     b = planner.plan(12, np.random.default_rng(5))
     assert len(a) == len(b) == 12
     for k in a.arrays:
-        assert np.array_equal(a[k], b[k], equal_nan=True), k
+        if k != "epsilon":
+            assert np.array_equal(a[k], b[k], equal_nan=True), k
+    # epsilon: the nearest-facet kernel against Qhull's joggled hull, to the joggle's error
+    assert np.array_equal(a["epsilon"] > 0, b["epsilon"] > 0)
+    assert np.allclose(a["epsilon"], b["epsilon"], rtol=0, atol=1e-9)
+    assert (a["epsilon"] > 0).any()
 
 
 @needs_numba

@@ -11,7 +11,10 @@ compiler for numeric Python; it is optional. Without it, or with ``MGG_NUMBA=0``
 environment, :data:`AVAILABLE` is False and the callers use their NumPy code. The kernels do
 the same floating-point operations in the same order as that code (no fast-math, no fused
 multiply-add), so both give bit-identical results and a seed gives the same candidates with or
-without numba (tests/test_planner_kernels.py). Compiled code is cached on disk
+without numba (tests/test_planner_kernels.py). One kernel has no NumPy twin: epsilon's nearest
+facet (:func:`hull_epsilon`), which replaces Qhull's whole hull where numba is installed and
+agrees with it to round-off (1e-15 against the exact hull, 5e-10 against the joggled one the
+NumPy path computes). Compiled code is cached on disk
 (``cache=True``): the first import after an install compiles for a few seconds, later ones load.
 """
 
@@ -350,3 +353,352 @@ def parts_penetration(pairs, geoms, chunks, parts, surface, cull, grid, pen):
             d = max(d, _reverse_pair(T[i], codes[k], sizes[k], geom_radius[k], surface, tol))
         if d > pen[rows[i], k]:
             pen[rows[i], k] = d
+
+
+# ---------------------------------------------------------------- epsilon: the nearest facet
+
+#: statuses of :func:`hull_epsilon`: the value is the hull's nearest facet offset; the wrenches
+#: do not affinely span the wrench space (no force closure); round-off made the expansion
+#: inconsistent (the caller computes that set's hull with Qhull instead)
+HULL_OK, HULL_FLAT, HULL_FAILED = 0, 1, 2
+
+
+@_njit
+def _dot(x, y):
+    """x . y of two vectors (a loop: no temporary)."""
+    d = 0.0
+    for j in range(x.shape[0]):
+        d += x[j] * y[j]
+    return d
+
+
+@_njit
+def _pivot(D, r, used):
+    """Row and column of the largest |D[i, j]| over rows i >= r and unused columns j, and it."""
+    best, bi, bj = -1.0, r, 0
+    for i in range(r, D.shape[0]):
+        for j in range(D.shape[1]):
+            if not used[j] and abs(D[i, j]) > best:
+                best, bi, bj = abs(D[i, j]), i, j
+    return bi, bj, best
+
+
+@_njit
+def _null_vector(D, a, tol_piv):
+    """A null vector of D (5, 6) (overwritten) into a (6,), not normalised, by Gauss-Jordan
+    elimination with full pivoting; False where a pivot is below tol_piv (rank below 5)."""
+    used = np.zeros(6, dtype=np.bool_)
+    col = np.empty(5, dtype=np.int64)
+    for r in range(5):
+        bi, bj, best = _pivot(D, r, used)
+        if not (best > tol_piv):
+            return False
+        for j in range(6):
+            D[r, j], D[bi, j] = D[bi, j], D[r, j]
+        used[bj] = True
+        col[r] = bj
+        inv = 1.0 / D[r, bj]
+        for j in range(6):
+            D[r, j] *= inv
+        for i in range(5):
+            f = D[i, bj]
+            if i != r and f != 0.0:
+                for j in range(6):
+                    D[i, j] -= f * D[r, j]
+    free = 0
+    for j in range(6):
+        a[j] = 0.0
+        if not used[j]:
+            free = j
+    a[free] = 1.0
+    for r in range(5):
+        a[col[r]] = -D[r, free]
+    return True
+
+
+@_njit
+def _facet_plane(W, vs, c, a, tol_piv):
+    """The hyperplane through the six wrenches W[vs] (vs (6,)): its unit normal into a (6,)
+    and (offset, largest distance of the six from it, distance of c inside it, ok), oriented so
+    that the point c lies on its inner side (a . c < offset); ok is False where the six points
+    are affinely dependent (a pivot below tol_piv)."""
+    D = np.empty((5, 6))
+    for i in range(5):
+        for j in range(6):
+            D[i, j] = W[vs[i + 1], j] - W[vs[0], j]
+    if not _null_vector(D, a, tol_piv):
+        return 0.0, 0.0, 0.0, False
+    a /= np.sqrt(_dot(a, a))
+    d = np.empty(6)
+    for i in range(6):
+        d[i] = _dot(a, W[vs[i]])
+    b = np.sum(d) / 6.0
+    res = np.max(np.abs(d - b))
+    ac = _dot(a, c)
+    if ac > b:
+        a *= -1.0
+        b, ac = -b, -ac
+    return b, res, b - ac, True
+
+
+@_njit
+def _grow(x, n):
+    y = np.zeros((n,) + x.shape[1:], dtype=x.dtype)
+    y[: x.shape[0]] = x
+    return y
+
+
+@_njit
+def _start_simplex(W, scale, simplex):
+    """Seven wrenches of W (M, 6) spanning a simplex into simplex (7,): the farthest from the
+    mean, then each time the one farthest from the affine hull of those picked. False if some
+    step finds none farther than 1e-9 of the scale (W lies in a hyperplane)."""
+    R = W - W.sum(axis=0) / W.shape[0]
+    simplex[0] = np.argmax(np.sum(R * R, axis=1))
+    R = W - W[simplex[0]]
+    for k in range(1, 7):
+        d2 = np.sum(R * R, axis=1)
+        i = np.argmax(d2)
+        if not (np.sqrt(d2[i]) > 1e-9 * scale):
+            return False
+        simplex[k] = i
+        u = R[i] / np.sqrt(d2[i])
+        R -= np.outer(R @ u, u)
+    return True
+
+
+@_njit
+def _new_hull(W, simplex, c, cap, tol_piv, atol):
+    """The facets of the start simplex: (verts (cap, 6), nb (cap, 6), A (cap, 6), B (cap,),
+    alive (cap,), stamp (cap,)), and whether each facet's plane is sound."""
+    hull = (np.full((cap, 6), -1, dtype=np.int64), np.full((cap, 6), -1, dtype=np.int64),
+            np.zeros((cap, 6)), np.zeros(cap), np.zeros(cap, dtype=np.int64),
+            np.zeros(cap, dtype=np.int64))
+    verts, nb, A, B, alive, _ = hull
+    for f in range(7):
+        n = 0
+        for k in range(7):
+            if k != f:
+                verts[f, n] = simplex[k]
+                nb[f, n] = k  # the facet without simplex[k] shares the ridge without it
+                n += 1
+        b, res, inner, ok = _facet_plane(W, verts[f], c, A[f], tol_piv)
+        if not ok or res > atol or inner <= atol:
+            return hull, False
+        B[f] = b
+        alive[f] = 1
+    return hull, True
+
+
+@_njit
+def _visible(W, p, f, it, hull, stack, vis, atol):
+    """The facets that see W[p] (more than atol beyond their plane), connected to facet f:
+    into vis, stamped +it (the neighbours tested and not seeing it -it); how many."""
+    _, nb, A, B, _, stamp = hull
+    ns, nvis = 1, 0
+    stack[0] = f
+    stamp[f] = it
+    while ns > 0:
+        ns -= 1
+        g = stack[ns]
+        vis[nvis] = g
+        nvis += 1
+        for k in range(6):
+            h = nb[g, k]
+            if stamp[h] == it or stamp[h] == -it:
+                continue
+            if _dot(A[h], W[p]) - B[h] > atol:
+                stamp[h] = it
+                stack[ns] = h
+                ns += 1
+            else:
+                stamp[h] = -it
+    return nvis
+
+
+@_njit
+def _horizon(vis, nvis, it, hull, hor):
+    """The ridges between the visible facets and the rest: (visible facet, its vertex
+    position opposite the ridge, the facet beyond, that facet's position pointing back) into
+    hor's first four arrays; how many, or -1 where the adjacency is inconsistent."""
+    _, nb, _, _, _, stamp = hull
+    hg, hk, hh, hm = hor[0], hor[1], hor[2], hor[3]
+    nh = 0
+    for t in range(nvis):
+        g = vis[t]
+        for k in range(6):
+            h = nb[g, k]
+            if stamp[h] == it:
+                continue
+            hg[nh], hk[nh], hh[nh], hm[nh] = g, k, h, -1
+            for n in range(6):
+                if nb[h, n] == g:
+                    hm[nh] = n
+            if hm[nh] < 0:
+                return -1
+            nh += 1
+    return nh
+
+
+@_njit
+def _cone(W, p, c, nh, hull, hor, tol_piv, atol):
+    """The new facets: each horizon ridge with W[p], their planes into hor; False if one is
+    degenerate (its six points affinely dependent, off its plane, or c not inside it)."""
+    verts = hull[0]
+    hg, hk, nv, na, nbv = hor[0], hor[1], hor[4], hor[5], hor[6]
+    for t in range(nh):
+        nv[t] = verts[hg[t]]
+        nv[t, hk[t]] = p
+        b, res, inner, ok = _facet_plane(W, nv[t], c, na[t], tol_piv)
+        if not ok or res > atol or inner <= atol:
+            return False
+        nbv[t] = b
+    return True
+
+
+@_njit
+def _replace(vis, nvis, nh, hull, hor, free, nfree, top):
+    """The visible facets' slots freed, the new facets written into free slots (then past
+    top), linked across the horizon; returns (free count, top)."""
+    verts, nb, A, B, alive, stamp = hull
+    hk, hh, hm, nv, na, nbv, slots = hor[1], hor[2], hor[3], hor[4], hor[5], hor[6], hor[7]
+    for t in range(nvis):
+        alive[vis[t]] = 0
+        free[nfree] = vis[t]
+        nfree += 1
+    for t in range(nh):
+        if nfree > 0:
+            nfree -= 1
+            s = free[nfree]
+        else:
+            s = top
+            top += 1
+        slots[t] = s
+        verts[s], A[s], B[s], alive[s], stamp[s] = nv[t], na[t], nbv[t], 1, 0
+        nb[s] = -1
+        nb[s, hk[t]] = hh[t]
+        nb[hh[t], hm[t]] = s
+    return nfree, top
+
+
+@_njit
+def _link(nh, m, hull, hor):
+    """Neighbours among the new facets: the two sharing each 4-face of the horizon (with the
+    new wrench, a ridge of both); False unless every 4-face is in exactly two."""
+    nb = hull[1]
+    hk, nv, slots, keys, who = hor[1], hor[4], hor[7], hor[8], hor[9]
+    q = np.empty(4, dtype=np.int64)
+    e = 0
+    for t in range(nh):
+        for jj in range(6):
+            if jj == hk[t]:
+                continue
+            n4 = 0
+            for n in range(6):
+                if n != hk[t] and n != jj:
+                    q[n4] = nv[t, n]
+                    n4 += 1
+            q.sort()
+            keys[e] = ((q[0] * m + q[1]) * m + q[2]) * m + q[3]
+            who[e] = t * 6 + jj
+            e += 1
+    order = np.argsort(keys[:e])
+    for i in range(0, e, 2):
+        k0 = keys[order[i]]
+        if i + 1 >= e or keys[order[i + 1]] != k0 or (i + 2 < e and keys[order[i + 2]] == k0):
+            return False
+        t1, j1 = divmod(who[order[i]], 6)
+        t2, j2 = divmod(who[order[i + 1]], 6)
+        nb[slots[t1], j1] = slots[t2]
+        nb[slots[t2], j2] = slots[t1]
+    return True
+
+
+@_njit
+def _room(hull, hor, free, stack, vis, need_facets, need_ridges):
+    """hull, free, stack and vis with room for need_facets facets, hor for need_ridges ridges."""
+    if need_facets > hull[0].shape[0]:
+        n = max(need_facets, 2 * hull[0].shape[0])
+        hull = (_grow(hull[0], n), _grow(hull[1], n), _grow(hull[2], n), _grow(hull[3], n),
+                _grow(hull[4], n), _grow(hull[5], n))
+        free, stack, vis = _grow(free, n), _grow(stack, n), _grow(vis, n)
+    if need_ridges > hor[0].shape[0]:
+        n = max(need_ridges, 2 * hor[0].shape[0])
+        hor = (_grow(hor[0], n), _grow(hor[1], n), _grow(hor[2], n), _grow(hor[3], n),
+               _grow(hor[4], n), _grow(hor[5], n), _grow(hor[6], n), _grow(hor[7], n),
+               _grow(hor[8], 5 * n), _grow(hor[9], 5 * n))
+    return hull, hor, free, stack, vis
+
+
+@_njit
+def hull_epsilon(W, tol):
+    """The offset of the facet of the convex hull of wrenches W (M, 6) nearest the origin
+    (the Ferrari-Canny epsilon where positive), by expanding a polytope inside the hull towards
+    the origin's nearest facet (the expanding-polytope algorithm of collision detection).
+
+    Starting from a simplex of seven wrenches, the facet nearest the origin is taken; the
+    wrench farthest beyond its plane is added (the facets it sees are replaced by its cone over
+    their horizon), until no wrench is more than ``tol`` (relative to the largest coordinate)
+    beyond the nearest facet. That facet is then a facet of the whole hull, and no facet of the
+    hull is nearer: the surface built (a closed simplicial surface around an interior point,
+    whose facet planes all keep the origin on their inner side once the offsets are positive)
+    encloses the ball of that radius. Only the facets near the origin's are built, not the
+    whole hull (a fraction of the facets Qhull makes).
+
+    Returns (offset, status, wrenches added): offset <= tol means that the origin is not
+    strictly inside; status HULL_OK, HULL_FLAT (W does not span R^6) or HULL_FAILED (round-off:
+    a degenerate facet or an inconsistent horizon; use Qhull)."""
+    m = W.shape[0]
+    scale = np.max(np.abs(W)) if m else 0.0
+    simplex = np.empty(7, dtype=np.int64)
+    if m < 7 or scale == 0.0 or not _start_simplex(W, scale, simplex):
+        return 0.0, HULL_FLAT, 0
+    atol, tol_piv = tol * scale, 1e-12 * scale
+    c = W[simplex].sum(axis=0) / 7.0  # the interior point that orients every facet
+    cap = 256
+    hull, ok = _new_hull(W, simplex, c, cap, tol_piv, atol)
+    if not ok:
+        return 0.0, HULL_FAILED, 0
+    hor = (np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64),
+           np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64),
+           np.empty((cap, 6), dtype=np.int64), np.empty((cap, 6)), np.empty(cap),
+           np.empty(cap, dtype=np.int64), np.empty(5 * cap, dtype=np.int64),
+           np.empty(5 * cap, dtype=np.int64))
+    free, stack, vis = (np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64),
+                        np.empty(cap, dtype=np.int64))
+    is_vertex = np.zeros(m, dtype=np.bool_)
+    is_vertex[simplex] = True
+    nfree, top, it = 0, 7, 0
+    while True:
+        it += 1
+        B, alive = hull[3], hull[4]
+        f = np.argmin(np.where(alive[:top] == 1, B[:top], np.inf))
+        h = W @ hull[2][f]
+        p = np.argmax(h)
+        if h[p] - B[f] <= atol:
+            return B[f], HULL_OK, it - 1
+        if is_vertex[p]:
+            return B[f], HULL_FAILED, it - 1
+        nvis = _visible(W, p, f, it, hull, stack, vis, atol)
+        hull, hor, free, stack, vis = _room(hull, hor, free, stack, vis, top + 6 * nvis, 6 * nvis)
+        nh = _horizon(vis, nvis, it, hull, hor)
+        if nh < 0 or not _cone(W, p, c, nh, hull, hor, tol_piv, atol):
+            return B[f], HULL_FAILED, it - 1
+        nfree, top = _replace(vis, nvis, nh, hull, hor, free, nfree, top)
+        if not _link(nh, m, hull, hor):
+            return hull[3][f], HULL_FAILED, it - 1
+        is_vertex[p] = True
+
+
+@_njit
+def hull_epsilons(W, first, tol):
+    """:func:`hull_epsilon` of many wrench sets: rows first[k]:first[k + 1] of W (N, 6).
+    Returns offsets (K,) and statuses (K,)."""
+    k = first.shape[0] - 1
+    out = np.zeros(k)
+    status = np.zeros(k, dtype=np.int64)
+    for i in range(k):
+        v, s, _ = hull_epsilon(W[first[i]: first[i + 1]], tol)
+        out[i] = v
+        status[i] = s
+    return out, status

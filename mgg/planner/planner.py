@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mgg.config import PlannerConfig
+from mgg.planner import kernels
 from mgg.planner.annealing import Schedule, anneal, descend
 from mgg.planner.autograsp import autograsp, joint_dependence
 from mgg.planner.candidates import Candidates
@@ -32,7 +33,7 @@ from mgg.planner.energy import ContactEnergy, EnergyResult, is_legal
 from mgg.planner.field import GridDistance, sdf_penetration
 from mgg.planner.mujoco_check import MujocoCheck
 from mgg.planner.parts import ConvexParts
-from mgg.planner.quality import batch_epsilon, spread_contacts
+from mgg.planner.quality import HULL_TOL, batch_epsilon, spread_contacts
 from mgg.planner.samples import GripperSamples
 from mgg.planner.search import facing_poses, make_space, sample_surface
 from mgg.transforms import invert, mat_to_pose, pose_to_mat, transform_points
@@ -170,6 +171,8 @@ class GraspPlanner:
         self.evaluate(self.space.encode(T, qd))
         self.exact_penetration(self.kin.geom_T(self.forward(T, qd)))
         self.sdf_query(self.center[None])
+        if kernels.AVAILABLE:  # epsilon's nearest facet, on the cross-polytope of the axes
+            kernels.hull_epsilons(np.vstack([np.eye(6), -np.eye(6)]), np.array([0, 12]), HULL_TOL)
 
     # -------------------------------------------------------------------- energy, legality
 

@@ -8,10 +8,16 @@ with unit total normal force), or -1 if the origin is not strictly inside (no fo
 Torques are divided by the object's radius so that forces and torques are commensurable
 (GraspIt! divides by the object's maximum radius in the same way).
 
-Whether the origin is inside the hull at all (force closure) is decided first, for many grasps
-at once, by one linear program per batch (:func:`force_closure`, scipy's HiGHS): a fraction of
-a millisecond per grasp against several for the hull. Only the grasps in force closure get
-their hull (Qhull, joggled input: same facets to 1e-7, about half the time of exact merging).
+With the compiled kernels (numba, the ``fast`` extra), :func:`batch_epsilon` finds the nearest
+facet without the whole hull (:func:`mgg.planner.kernels.hull_epsilon`: a polytope inside the
+hull expanded towards the origin's nearest facet, which also decides force closure): about 1 ms
+per grasp of 100 wrenches against 10-15 ms for Qhull, the same epsilon as Qhull's exact hull to
+1e-15 (and as its joggled hull to 5e-10, the joggle's own error). Without them (or for a set
+whose expansion round-off made inconsistent), whether the origin is inside the hull at all
+(force closure) is decided first, for many grasps at once, by one linear program per batch
+(:func:`force_closure`, scipy's HiGHS): a fraction of a millisecond per grasp against several
+for the hull. Only the grasps in force closure get their hull (Qhull, joggled input: same facets
+to 1e-7, about half the time of exact merging).
 
 The contacts are where the gripper's collision geometry touches the object (as GraspIt! finds
 them by collision detection after closing), not the spec's virtual contacts: a finger link
@@ -26,9 +32,14 @@ import logging
 
 import numpy as np
 
+from mgg.planner import kernels
+
 log = logging.getLogger(__name__)
 
 NO_FORCE_CLOSURE = -1.0
+#: the nearest-facet expansion stops once no wrench is farther than this (relative to the
+#: largest wrench coordinate) beyond the nearest facet: epsilon is then exact to it
+HULL_TOL = 1e-11
 
 
 def _tangent_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -190,8 +201,10 @@ def batch_epsilon(points: np.ndarray, normals: np.ndarray, in_contact: np.ndarra
     points, normals: (B, C, 3) contact points on the object [m] and unit normals into the
     object; in_contact: (B, C) bool, which contacts touch. Returns (B,) epsilon, -1 where a
     grasp has fewer than 3 touching contacts or no force closure. The wrenches of all grasps
-    are built in one vectorised pass, force closure is decided by batched linear programs
-    (:func:`force_closure`), and only the grasps in closure get their hull (Qhull, one at a time).
+    are built in one vectorised pass; with the compiled kernels each set's nearest facet is found
+    by :func:`~mgg.planner.kernels.hull_epsilon`; otherwise (and for the sets it gives up on)
+    force closure is decided by batched linear programs (:func:`force_closure`), and only the
+    grasps in closure get their hull (Qhull, one at a time).
     """
     points = np.asarray(points, dtype=float)
     normals = np.asarray(normals, dtype=float)
@@ -204,6 +217,15 @@ def batch_epsilon(points: np.ndarray, normals: np.ndarray, in_contact: np.ndarra
                          mu, edges).reshape(b, c, edges, 6)
     rows = np.flatnonzero(in_contact.sum(axis=1) >= 3)
     sets = [w[i][in_contact[i]].reshape(-1, 6) for i in rows]
+    if kernels.AVAILABLE and len(rows):
+        first = np.concatenate([[0], np.cumsum([len(s) for s in sets])])
+        val, status = kernels.hull_epsilons(np.concatenate(sets), first, HULL_TOL)
+        ok = status == kernels.HULL_OK
+        out[rows[ok]] = np.where(val[ok] > 1e-12, val[ok], NO_FORCE_CLOSURE)
+        failed = np.flatnonzero(status == kernels.HULL_FAILED)
+        if len(failed):
+            log.debug("epsilon: %d of %d wrench sets by Qhull (round-off)", len(failed), len(rows))
+        rows, sets = rows[failed], [sets[i] for i in failed]
     closed = force_closure(sets)
     for i, ws in zip(rows[closed], (s for s, c in zip(sets, closed, strict=True) if c), strict=True):
         out[i] = epsilon_l1(ws, joggle=True)
