@@ -280,8 +280,9 @@ class SimulationConfig:
     fall_distance: float = 0.5  # [m]
     slip_distance: float = 0.02  # [m]
     slip_angle: float = 5.0  # [deg]
-    check_every: int = 100  # steps per chunk between the harness's looks (bookkeeping only:
-    #                        every rule reads every step, so labels do not depend on it)
+    check_every: int = 50  # steps per chunk between the harness's looks (bookkeeping only:
+    #                       every rule reads every step, so labels do not depend on it; shorter
+    #                       chunks waste fewer steps after a verdict, and cost more Python per step)
     batch: int = 16  # grasps simulated at once (one MjData each)
     threads: int = 1  # simulation threads per task (0 = every core); worker processes are
     #                   executor.jobs (--jobs), threads within each are this (--threads)
@@ -369,19 +370,19 @@ class DisturbanceConfig:
     enabled: bool = True
     rate: float = 200.0  # [N/s] force ramp
     cap: float = 150.0  # [N] largest force tried per direction
-    # onset_speed > 0: the force held is the one at the slip's onset, the last step the object
-    # moved slower than onset_speed and turned slower than onset_turn_speed before it slipped
-    # (the slip is seen 2 cm or 5 degrees later, by when the ramp has grown more on a heavier,
-    # slower object); an object never that still, or onset_speed 0 (the default, measured in
-    # the README): the force when the slip is seen
-    onset_speed: float = 0.0  # [m/s] (0.01 measured)
-    onset_turn_speed: float = 0.2  # [rad/s]
+    # onset "momentum": the force held is the ramp's force when the slide that ended in the slip
+    # began, the last step at which the object was still relative to a finger touching it
+    # (its momentum relative to the link, m |v| and m r |w| with r its radius of gyration, under
+    # onset_momentum); the same excess force builds that momentum as soon on a light object as
+    # on a heavy one, while a 2 cm slip is seen later on the heavier, slower one, by when the
+    # ramp has grown more. "seen": the force when the slip is seen.
+    onset: Literal["momentum", "seen"] = "momentum"
+    onset_momentum: float = 0.0005  # [N s]
 
     def validate(self) -> None:
         _check_range("disturbance", "rate", self.rate, 0, None, lo_open=True)
         _check_range("disturbance", "cap", self.cap, 0, 1e5, lo_open=True)
-        _check_range("disturbance", "onset_speed", self.onset_speed, 0, None)
-        _check_range("disturbance", "onset_turn_speed", self.onset_turn_speed, 0, None)
+        _check_range("disturbance", "onset_momentum", self.onset_momentum, 0, None, lo_open=True)
 
 
 @dataclass(frozen=True, kw_only=True)

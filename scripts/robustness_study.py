@@ -45,8 +45,10 @@ def main() -> None:
                     help="simulation.contact_mass [kg] (default: the config's; 0: off)")
     ap.add_argument("--rate", type=float, default=None,
                     help="disturbance.rate [N/s] (default: the config's)")
-    ap.add_argument("--onset-speed", type=float, default=None,
-                    help="disturbance.onset_speed [m/s] (default: the config's; 0: off)")
+    ap.add_argument("--onset-momentum", type=float, default=None,
+                    help="disturbance.onset_momentum [N s] (default: the config's)")
+    ap.add_argument("--onset", choices=["momentum", "seen"], default=None,
+                    help="disturbance.onset (default: the config's)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="a simulation setting for every run, e.g. --set steady_time=0; repeatable")
     args = ap.parse_args()
@@ -58,9 +60,12 @@ def main() -> None:
                                                                         **parse_sets(args.set)))
     if args.rate is not None:
         base = dataclasses.replace(base, disturbance=dataclasses.replace(base.disturbance, rate=args.rate))
-    if args.onset_speed is not None:
+    if args.onset_momentum is not None:
+        base = dataclasses.replace(base, disturbance=dataclasses.replace(
+            base.disturbance, onset_momentum=args.onset_momentum))
+    if args.onset is not None:
         base = dataclasses.replace(base, disturbance=dataclasses.replace(base.disturbance,
-                                                                         onset_speed=args.onset_speed))
+                                                                         onset=args.onset))
     if args.contact_mass is not None:
         base = dataclasses.replace(base, simulation=dataclasses.replace(base.simulation,
                                                                         contact_mass=args.contact_mass))

@@ -104,7 +104,8 @@ def _inputs(w: Path, gen: Path, lab: Path) -> None:
     (w / "unknown.toml").write_text("[planner]\nnum_candidate = 10\n")
     (w / "cone.toml").write_text("[simulation]\ncone = 'round'\n")
     (w / "release.toml").write_text("[simulation]\ntransfer_release = 'bogus'\n")
-    (w / "onset.toml").write_text("[disturbance]\nonset_speed = -1\n")
+    (w / "onset.toml").write_text("[disturbance]\nonset_momentum = -1\n")
+    (w / "onset_kind.toml").write_text("[disturbance]\nonset = 'early'\n")
     (w / "steady.toml").write_text("[simulation]\nsteady_band = 0\n")
     (w / "syntax.toml").write_text("[planner\nnum_candidates = 10\n")
     (w / "afile").write_text("a file, not a folder\n")
@@ -197,8 +198,10 @@ CASES = [
      "-1 is not in the range 0<=x<=1024", ""),
     ("transfer-release-unknown", ["run", "-c", "{w}/release.toml", "--out", "{w}/new"],
      "simulation.transfer_release = 'bogus' is not allowed", ""),
-    ("onset-speed-negative", ["run", "-c", "{w}/onset.toml", "--out", "{w}/new"],
-     "disturbance.onset_speed = -1.0 is out of range", ""),
+    ("onset-momentum-negative", ["run", "-c", "{w}/onset.toml", "--out", "{w}/new"],
+     "disturbance.onset_momentum = -1.0 is out of range", ""),
+    ("onset-unknown", ["run", "-c", "{w}/onset_kind.toml", "--out", "{w}/new"],
+     "disturbance.onset = 'early' is not allowed", ""),
     ("steady-band-zero", ["run", "-c", "{w}/steady.toml", "--out", "{w}/new"],
      "simulation.steady_band = 0", ""),
     ("seed-text", ["generate", "--grippers", "franka", "--objects", "{w}/cube_set", "--seed", "text",

@@ -113,23 +113,28 @@ def _squeeze(scene, q_open) -> float:
     return total
 
 
-def test_disturbance_along_the_pads_is_friction_times_squeeze(franka):
+@pytest.mark.parametrize("density", [100.0, 3000.0])
+def test_disturbance_along_the_pads_is_friction_times_squeeze(franka, density):
     # a pull in the pads' plane (palm x) slides the cube when it exceeds mu (F1 + F2), the
-    # sum of both pads' normal forces; gravity (0.12 N) acts across it
+    # sum of both pads' normal forces, whatever the cube's mass; gravity acts across it
     mu = 0.1
-    scene = build_scene(franka, box(100.0, mu), friction=mu)
+    scene = build_scene(franka, box(density, mu), friction=mu)
     squeeze = _squeeze(scene, OPEN)
-    dist = DisturbanceConfig(rate=100.0, cap=3 * mu * squeeze)
+    dist = DisturbanceConfig(rate=200.0, cap=3 * mu * squeeze)
     r = label_batch(scene, CENTRED[None], OPEN[None], disturbance=dist)
     assert r.status[0] == "held"
     along_x = r.disturbance[0, :2]
-    np.testing.assert_allclose(along_x, mu * squeeze, rtol=0.3)
+    np.testing.assert_allclose(along_x, mu * squeeze, rtol=0.1)
     assert r.robustness[0] == pytest.approx(float(r.disturbance[0].min()))
     # along the pads and the approach axis: friction, not the cap (along the squeeze axis the
     # mirrored fingers' coupling carries the push, up to the cap)
     assert np.all(r.disturbance[0, [0, 1, 4, 5]] < dist.cap)
-    # pulled out along gravity (+z) it holds less than pushed toward the palm (-z)
-    assert r.disturbance[0, 4] <= r.disturbance[0, 5]
+    # along the approach axis the same friction holds the weight too: pulled out along
+    # gravity (+z) it holds mu (F1 + F2) - m g, pushed toward the palm (-z) mu (F1 + F2) + m g
+    weight = box(density, mu).mass * 9.81
+    np.testing.assert_allclose(r.disturbance[0, 4], mu * squeeze - weight, atol=0.1 * mu * squeeze)
+    np.testing.assert_allclose(r.disturbance[0, 5] - r.disturbance[0, 4], 2 * weight,
+                               atol=max(0.1 * 2 * weight, 0.5))
 
 
 def test_less_friction_and_more_weight_lower_robustness(franka):
@@ -153,10 +158,9 @@ def test_less_friction_and_more_weight_lower_robustness(franka):
     assert np.all(base.robustness[~held] == 0.0) and np.all(base.disturbance[~held] == 0.0)
 
 
-@pytest.mark.xfail(strict=True, reason="known solver artefact: MuJoCo's contact softness scales "
-                   "with the object's mass, so a 12.5 g cube turns 5 degrees under a smaller "
-                   "force than a 2.5 kg one; see README, Labels, open problems")
 def test_a_heavier_object_that_holds_resists_less(franka):
+    # the force is taken where the slide began (disturbance.onset = "momentum"): a 2 cm slip
+    # is seen later on a 2.5 kg cube than on a 12.5 g one, by when the ramp has grown more
     poses = poses_around_centre(10, seed=5)
     joints = np.tile(OPEN, (len(poses), 1))
     dist = DisturbanceConfig(rate=200.0, cap=60.0)

@@ -34,9 +34,10 @@ paper) a disturbance test:
    object's centre of mass grows at ``rate`` along each of the palm frame's +-x, +-y, +-z in
    turn, the state restored before each, until the object slips (moves ``slip_distance``,
    turns ``slip_angle`` or loses contact for ``contact_loss_time``) or the force reaches
-   ``cap``. The largest force held per direction is ``disturbance`` (with ``onset_speed``
-   set: the force at the slip's onset, the last step the object was nearly still before the
-   slip was seen); their minimum ``robustness``.
+   ``cap``. The largest force held per direction is ``disturbance``: the ramp's force when the
+   slide that ended in the slip began (``onset`` "momentum": after the last step at which the
+   object was still relative to a contact link touching it, its momentum relative to the link
+   under ``onset_momentum``; "seen": when the slip was seen); their minimum ``robustness``.
 
 The ``transfer`` controller is the paper's: the gripper starts open (pre-shape joints, those
 without a closing target, at the given joints' values) and every driven joint closes; a joint
@@ -139,6 +140,8 @@ class _Slots:
         self.dist_start = np.zeros(n, dtype=np.int64)
         self.onset = np.full(n, -1, dtype=np.int64)  # last disturbed step the object was still
         self.slip_measure = np.zeros(n)  # disturbance: the last step's slip measure (1 = slipped)
+        self.onset_f = np.full(n, -1.0)  # where after it the object began to move (-1: not yet)
+        self.still_measure = np.zeros(n)  # the last disturbed step's (< 1: still)
         self.snapshot: list[Any] = [None] * n
         self.total = np.zeros(n, dtype=np.int64)  # every step simulated, all phases
 
@@ -154,6 +157,7 @@ class _Slots:
         self.freeze[s] = INF
         self.onset[s] = -1
         self.slip_measure[s] = 0.0
+        self.onset_f[s], self.still_measure[s] = -1.0, 0.0
         self.snapshot[s] = None
 
 
@@ -180,6 +184,8 @@ class Labeller:
         m = scene.model
         self.lift = -float(m.body_mass[scene.object_body]) * np.asarray(m.opt.gravity, dtype=float)
         self.push = PALM_DIRECTIONS @ T_PALM_IN_WORLD[:3, :3].T  # (6, 3) world directions
+        self.mass = float(m.body_mass[scene.object_body])
+        self.gyration = math.sqrt(float(np.sum(m.body_inertia[scene.object_body])) / (2.0 * self.mass))
         self.moves = _links_moved(scene)  # (nu, L): contact links each actuator moves
         self.hold_act = np.asarray(scene.hold_after_contact, dtype=bool)[scene.act_joint]
         self.wait_closed = mode == "transfer" and self.cfg.transfer_release == "closed"
@@ -564,6 +570,7 @@ class Labeller:
         sl.lost_run[s] = 0
         sl.onset[s] = -1
         sl.slip_measure[s] = 0.0
+        sl.onset_f[s], sl.still_measure[s] = -1.0, 0.0
         sl.release[s] = sl.unweld[s] = -1  # no weld, no lift
 
     def _disturb(self, act: np.ndarray, steps: np.ndarray, tr: Trace, ku: np.ndarray) -> None:
@@ -579,8 +586,8 @@ class Labeller:
         slip = valid & ((measure >= 1.0) | (lost >= n.loss))
         ks = rules.first_true(slip | (valid & (np.arange(steps.shape[1]) >= ku[:, None])
                                       & (ku[:, None] != rules.NEVER)))
-        # (n, K) the last still step at or before each step (only with onset_speed set)
-        onset = self._onsets(act, k_rel, tr) if self.dist.onset_speed > 0 else None
+        # (n, K) < 1 where the object is still relative to a contact link touching it
+        sm = self._still_measure(tr) if self.dist.onset == "momentum" else None
         for i, s in enumerate(act):
             g, d = sl.grasp[s], sl.direction[s]
             if ks[i] != rules.NEVER:
@@ -591,16 +598,18 @@ class Labeller:
                     # and this one, where the measure, linear between them, reaches 1
                     before = measure[i, j - 1] if j > 0 else sl.slip_measure[s]
                     k += rules.crossing(before, measure[i, j])
-                if onset is not None and lost[i, j] < n.loss and onset[i, j] >= 0:
-                    k = min(k, float(onset[i, j] + 1))  # the force of the last still step
+                if sm is not None:
+                    t = self._onset_at(i, s, k_rel, sm[i, :j + 1])
+                    if t is not None:
+                        k = min(k, t)  # the force when the slide began
                 held = min(self.dist.cap, max(0.0, k) * self.dt * self.dist.rate)
             elif k_rel[i, -1] >= n.cap - 1:
                 held = float(self.dist.cap)
             else:
                 sl.lost_run[s] = lost[i, -1]
                 sl.slip_measure[s] = measure[i, -1]
-                if onset is not None:
-                    sl.onset[s] = onset[i, -1]
+                if sm is not None:
+                    self._carry_onset(i, s, k_rel, sm[i])
                 continue
             self.res.disturbance[g, d] = held
             self.schedule[g]["disturb"].append(int(sl.step[s] - sl.dist_start[s]))
@@ -614,17 +623,48 @@ class Labeller:
             sl.lost_run[s] = 0
             sl.onset[s] = -1
             sl.slip_measure[s] = 0.0
+            sl.onset_f[s], sl.still_measure[s] = -1.0, 0.0
 
-    def _onsets(self, act: np.ndarray, k_rel: np.ndarray, tr: Trace) -> np.ndarray:
-        """(n, K) the last disturbed step (k_rel) at or before each step at which the object
-        moved slower than ``onset_speed`` and turned slower than ``onset_turn_speed``; -1: none."""
-        b = self.scene.object_dof
-        v = tr.qvel[:, :, b:b + 3]
-        w = tr.qvel[:, :, b + 3:b + 6]
-        still = ((np.einsum("nki,nki->nk", v, v) < self.dist.onset_speed ** 2)
-                 & (np.einsum("nki,nki->nk", w, w) < self.dist.onset_turn_speed ** 2))
-        last = np.maximum.accumulate(np.where(still, k_rel, -1), axis=1)
-        return np.maximum(last, self.sl.onset[act][:, None])
+    def _still_measure(self, tr: Trace) -> np.ndarray:
+        """(n, K) the smallest, over the contact links touching the object, of its momentum
+        relative to the link's frame over ``onset_momentum`` (m |v|, and m r |w| with r its
+        radius of gyration, the larger); < 1: still (it moves with a finger, or not at all);
+        inf where nothing touches it."""
+        sc = self.scene
+        touch = tr.sensordata[:, :, sc.link_sensor] > 0  # (n, K, L)
+        rel = tr.sensordata[:, :, sc.link_relvel]  # (n, K, L, 6)
+        v = np.sqrt(np.einsum("nkli,nkli->nkl", rel[..., :3], rel[..., :3]))
+        w = np.sqrt(np.einsum("nkli,nkli->nkl", rel[..., 3:], rel[..., 3:]))
+        p = self.mass * np.maximum(v, self.gyration * w) / self.dist.onset_momentum
+        return np.min(np.where(touch, p, np.inf), axis=2)
+
+    def _onset_at(self, i: int, s: int, k_rel: np.ndarray, sm: np.ndarray) -> float | None:
+        """The ramp time (in steps, like the slip's) at which the object last began to move
+        before the chunk's rows ``sm`` of slot s (row i): after its last still step, where the
+        measure, linear between steps, reaches 1; None if it never was still."""
+        sl = self.sl
+        still = np.flatnonzero(sm < 1.0)
+        if len(still):
+            j = still[-1]
+            if j == len(sm) - 1:
+                return None  # still at the slip itself: no earlier onset
+            return float(k_rel[i, j] + 1) + rules.crossing(sm[j], sm[j + 1])
+        if sl.onset[s] < 0:
+            return None
+        f = sl.onset_f[s] if sl.onset_f[s] >= 0 else rules.crossing(sl.still_measure[s], sm[0])
+        return float(sl.onset[s] + 1) + f
+
+    def _carry_onset(self, i: int, s: int, k_rel: np.ndarray, sm: np.ndarray) -> None:
+        """Keep slot s's last still step (and where the motion after it began) for the next chunk."""
+        sl = self.sl
+        still = np.flatnonzero(sm < 1.0)
+        if len(still):
+            j = still[-1]
+            sl.onset[s] = k_rel[i, j]
+            sl.onset_f[s] = rules.crossing(sm[j], sm[j + 1]) if j < len(sm) - 1 else -1.0
+        elif sl.onset[s] >= 0 and sl.onset_f[s] < 0:
+            sl.onset_f[s] = rules.crossing(sl.still_measure[s], sm[0])
+        sl.still_measure[s] = sm[-1]
 
     def _note(self, s: int, **extra: Any) -> None:
         sl = self.sl

@@ -180,6 +180,8 @@ class Scene:
     hold_after_contact: np.ndarray  # (J,) bool, transfer "hold" joints
     squeeze_reach: np.ndarray | None = None  # (A,) labelling: an actuator's target lies at most
     #   this far beyond its joint's start value (the spec's [contact] squeeze); None: no limit
+    link_relvel: np.ndarray | None = None  # (L, 6) int: sensordata addresses of the object's
+    #   linear [m/s] and angular [rad/s] velocity relative to each contact link's frame
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -235,6 +237,17 @@ def _add_contact_sensors(spec: mujoco.MjSpec, base: str, links: tuple[str, ...])
         se.reftype = mujoco.mjtObj.mjOBJ_BODY
         se.refname = OBJECT_BODY
         se.intprm = prm
+    # the object's velocity relative to each contact link's frame (zero while it moves with
+    # the link: a finger that yields carries it without a slip)
+    for i, n in enumerate(links):
+        for kind, typ in (("relv", mujoco.mjtSensor.mjSENS_FRAMELINVEL),
+                          ("relw", mujoco.mjtSensor.mjSENS_FRAMEANGVEL)):
+            se = spec.add_sensor(name=f"{SENSOR_PREFIX}{kind}_{i}")
+            se.type = typ
+            se.objtype = mujoco.mjtObj.mjOBJ_BODY
+            se.objname = OBJECT_BODY
+            se.reftype = mujoco.mjtObj.mjOBJ_BODY
+            se.refname = n
 
 
 def route_mujoco_warnings() -> None:
@@ -382,6 +395,18 @@ def _sensor_addresses(model: Any, gripper: Any, nlinks: int) -> tuple[np.ndarray
     return links, adr(f"{SENSOR_PREFIX}gripper"), adr(f"{SENSOR_PREFIX}mindist")
 
 
+def _relvel_addresses(model: Any, nlinks: int) -> np.ndarray:
+    """(L, 6) sensordata addresses of the object's velocity relative to each contact link."""
+    import mujoco
+
+    out = np.empty((nlinks, 6), dtype=np.int64)
+    for i in range(nlinks):
+        for j, kind in enumerate(("relv", "relw")):
+            sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, f"{SENSOR_PREFIX}{kind}_{i}")
+            out[i, 3 * j:3 * j + 3] = int(model.sensor_adr[sid]) + np.arange(3)
+    return out
+
+
 def build_scene(gripper: Any, obj: Any, sim: SimulationConfig | None = None,
                 friction: float | None = None) -> Scene:
     """Compile the fall-off scene of ``gripper`` and the prepared object ``obj``.
@@ -437,7 +462,8 @@ def build_scene(gripper: Any, obj: Any, sim: SimulationConfig | None = None,
         transfer_threshold=int(gripper.spec.contact.transfer_threshold),
         close_target=close_target, close_known=close_known,
         open_q=np.asarray(gripper.open_q(), dtype=float), hold_after_contact=hold,
-        squeeze_reach=squeeze_reach(model, gripper.spec.contact.squeeze, sim))
+        squeeze_reach=squeeze_reach(model, gripper.spec.contact.squeeze, sim),
+        link_relvel=_relvel_addresses(model, len(link_names)))
     log.debug("scene %s/%s: nq=%d nv=%d ngeom=%d", gripper.name, obj.id, model.nq, model.nv,
               model.ngeom)
     return scene
