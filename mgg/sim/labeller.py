@@ -626,17 +626,22 @@ class Labeller:
             sl.onset_f[s], sl.still_measure[s] = -1.0, 0.0
 
     def _still_measure(self, tr: Trace) -> np.ndarray:
-        """(n, K) the smallest, over the contact links touching the object, of its momentum
-        relative to the link's frame over ``onset_momentum`` (m |v|, and m r |w| with r its
-        radius of gyration, the larger); < 1: still (it moves with a finger, or not at all);
-        inf where nothing touches it."""
-        sc = self.scene
+        """(n, K) the object's momentum over ``onset_momentum`` (m |v|, and m r |w| with r its
+        radius of gyration, the larger), relative to the world (where the palm is fixed) or to
+        a contact link touching it, whichever is smaller; < 1: still (at rest, or moving with a
+        finger that yields)."""
+        sc, b = self.scene, self.scene.object_dof
+
+        def measure(v: np.ndarray, w: np.ndarray) -> np.ndarray:
+            speed = np.sqrt(np.einsum("...i,...i->...", v, v))
+            turn = np.sqrt(np.einsum("...i,...i->...", w, w))
+            return self.mass * np.maximum(speed, self.gyration * turn) / self.dist.onset_momentum
+
+        world = measure(tr.qvel[:, :, b:b + 3], tr.qvel[:, :, b + 3:b + 6])
         touch = tr.sensordata[:, :, sc.link_sensor] > 0  # (n, K, L)
         rel = tr.sensordata[:, :, sc.link_relvel]  # (n, K, L, 6)
-        v = np.sqrt(np.einsum("nkli,nkli->nkl", rel[..., :3], rel[..., :3]))
-        w = np.sqrt(np.einsum("nkli,nkli->nkl", rel[..., 3:], rel[..., 3:]))
-        p = self.mass * np.maximum(v, self.gyration * w) / self.dist.onset_momentum
-        return np.min(np.where(touch, p, np.inf), axis=2)
+        links = np.where(touch, measure(rel[..., :3], rel[..., 3:]), np.inf)
+        return np.minimum(world, links.min(axis=2))
 
     def _onset_at(self, i: int, s: int, k_rel: np.ndarray, sm: np.ndarray) -> float | None:
         """The ramp time (in steps, like the slip's) at which the object last began to move
