@@ -10,9 +10,10 @@ Torques are divided by the object's radius so that forces and torques are commen
 
 With the compiled kernels (numba, the ``fast`` extra), :func:`batch_epsilon` finds the nearest
 facet without the whole hull (:func:`mgg.planner.kernels.hull_epsilon`: a polytope inside the
-hull expanded towards the origin's nearest facet, which also decides force closure): about 1 ms
-per grasp of 100 wrenches against 10-15 ms for Qhull, the same epsilon as Qhull's exact hull to
-1e-15 (and as its joggled hull to 5e-10, the joggle's own error). Without them (or for a set
+hull expanded towards the origin's nearest facet, which also decides force closure): 0.7-1.1 ms
+per grasp of 60-100 wrenches (Shadow, Allegro, human hand) against 14-21 ms for Qhull's joggled
+hull, the same epsilon as Qhull's exact hull to 1e-15 (and as its joggled hull to 5e-10, the
+joggle's own error). Without them (or for a set
 whose expansion round-off made inconsistent), whether the origin is inside the hull at all
 (force closure) is decided first, for many grasps at once, by one linear program per batch
 (:func:`force_closure`, scipy's HiGHS): a fraction of a millisecond per grasp against several
