@@ -210,6 +210,7 @@ def test_label_shard_states_the_simulated_object_and_settings(tmp_path, franka):
     assert s.attrs["sim_noslip_iterations"] == 3 and s.attrs["sim_cone"] == "elliptic"
     assert s.attrs["sim_solver"] == "Newton" and s.attrs["physics_dt"] == cfg.simulation.timestep
     assert s.attrs["disturbance_enabled"] == 0
+    assert s.attrs["disturbance_onset"] == "momentum" and s.attrs["disturbance_onset_momentum"] > 0
     # without the disturbance test the fall-off fields are the paper protocol's alone
     assert np.all(s.grasps["robustness"] == 0.0) and np.all(s.grasps["disturbance"] == 0.0)
 

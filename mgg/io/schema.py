@@ -77,7 +77,8 @@ N_CONTACT_LINKS = Field("n_contact_links", "i", (), "1", "gripper links touching
 PENETRATION = Field("penetration", "f", (), "m", "deepest initial gripper-object penetration")
 DISTURBANCE = Field("disturbance", "f", ("6",), "N",
                     "largest force on the object's centre of mass held along +x, -x, +y, -y, +z, -z "
-                    "of the palm frame (ramped until slip or the cap); 0 if not held or not tested")
+                    "of the palm frame (ramped until slip or the cap; the force when the slide that "
+                    "ended in the slip began); 0 if not held or not tested")
 ROBUSTNESS = Field("robustness", "f", (), "N", "smallest of the six disturbance forces held; 0 if not held")
 STEPS = Field("steps", "i", (), "1", "simulation steps the grasp's test took (every phase)")
 RANK = Field("rank", "i", (), "1", "0 = longest fall time within the shard")

@@ -56,6 +56,8 @@ def simulation_attrs(cfg: Config) -> dict[str, Any]:
     attrs["disturbance_enabled"] = int(dist.enabled)
     attrs["disturbance_rate"] = float(dist.rate)
     attrs["disturbance_cap"] = float(dist.cap)
+    attrs["disturbance_onset"] = str(dist.onset)
+    attrs["disturbance_onset_momentum"] = float(dist.onset_momentum)
     return attrs
 
 
