@@ -113,7 +113,7 @@ class _Steps:
 class _Slots:
     """Per-slot state of the machine: one row per backend world."""
 
-    def __init__(self, n: int, nu: int, nfeat: int):
+    def __init__(self, n: int, nu: int, nfeat: int, window: int):
         self.grasp = np.full(n, -1)
         self.step = np.zeros(n, dtype=np.int64)  # steps simulated since the slot's reset
         self.contact = np.full(n, -1, dtype=np.int64)  # step where the threshold was reached
@@ -126,8 +126,9 @@ class _Slots:
         self.lost_run = np.zeros(n, dtype=np.int64)
         self.rest_run = np.zeros(n, dtype=np.int64)
         self.touch_run = np.zeros(n, dtype=np.int64)  # test steps touching in a row
-        self.nfeat = nfeat
-        self.steady = [np.zeros((0, nfeat)) for _ in range(n)]  # the steady rule's last test steps
+        # the steady rule's last test steps (right-aligned; the last hlen rows are real)
+        self.steady = np.zeros((n, max(window - 1, 0), nfeat))
+        self.hlen = np.zeros(n, dtype=np.int64)
         self.slip = np.full(n, -1, dtype=np.int64)
         self.touched = np.zeros(n, dtype=bool)
         self.max_links = np.zeros(n, dtype=np.int64)
@@ -151,7 +152,7 @@ class _Slots:
         self.release[s] = self.unweld[s] = self.float_at[s] = self.end[s] = INF
         self.blocked_run[s] = self.still_run[s] = self.lost_run[s] = self.rest_run[s] = 0
         self.touch_run[s] = 0
-        self.steady[s] = np.zeros((0, self.nfeat))
+        self.hlen[s] = 0
         self.step[s] = self.total[s] = self.max_links[s] = 0
         self.touched[s] = False
         self.freeze[s] = INF
@@ -229,7 +230,7 @@ class Labeller:
         return self.res
 
     def _loop(self, poses: np.ndarray, joints: np.ndarray | None, nslots: int) -> None:
-        self.sl = _Slots(nslots, self.scene.model.nu, len(self.steady_band))
+        self.sl = _Slots(nslots, self.scene.model.nu, len(self.steady_band), self.n.steady)
         self._q0: dict[int, np.ndarray] = {}
         pending = list(range(len(poses)))[::-1]
         while True:
@@ -507,37 +508,45 @@ class Labeller:
         sc, sl, c, w = self.scene, self.sl, self.cfg, self.n.steady
         a = sc.object_qpos
         n, K = valid.shape
+        out = np.full(n, rules.NEVER)
         rot = rules.rotation_vector(tr.qpos[:, :, a + 3:a + 7], sl.quat0[act])
         x = np.concatenate([tr.qpos[:, :, a:a + 3], rot, tr.qpos[:, :, sc.joint_qpos]], axis=2)
         # every grasp's rows in test order: its last w - 1 test steps of earlier chunks (right
-        # aligned; ``have`` marks the rows there are), then this chunk's steps (its test steps
-        # are one range of them, the whole chunk once the test has begun in an earlier one)
-        xs = np.zeros((n, w - 1 + K, x.shape[2]))
-        have = np.zeros((n, w - 1 + K), dtype=bool)
-        for i, s in enumerate(act):
-            h = len(sl.steady[s])
-            if h:
-                xs[i, w - 1 - h:w - 1] = sl.steady[s]
-                have[i, w - 1 - h:w - 1] = True
-        xs[:, w - 1:] = x
-        have[:, w - 1:] = valid
-        for i, s in enumerate(act):
-            sl.steady[s] = xs[i][have[i]][-(w - 1):] if w > 1 else xs[i, :0]  # the next windows' rows
-        # the windows that end at each step of the chunk: all w rows are test steps
-        full = rules.runs(have, np.zeros(n, dtype=int))[:, w - 1:] >= w
-        ok = full & rules.steady(xs, w, self.steady_band)
-        d = np.linalg.norm(xs[:, :, :3] - sl.pos0[act][:, None], axis=-1)
-        turn = np.linalg.norm(xs[:, :, 3:6], axis=-1)
+        # aligned, ``hlen`` of them), then this chunk's steps. The test steps are one range of
+        # rows: a chunk's test steps are one range, and a grasp has earlier ones only if its test
+        # began before the chunk, so at the chunk's first step
+        xs = np.concatenate([sl.steady[act], x], axis=1)  # (n, w - 1 + K, D)
+        nv = np.count_nonzero(valid, axis=1)
+        first = np.where(nv > 0, np.argmax(valid, axis=1), K)
+        lo = w - 1 + first - sl.hlen[act]  # the first test row of xs
+        hi = w - 1 + first + nv  # one past the last
+        # the next windows' rows: the last w - 1 test rows
+        keep = hi[:, None] - (w - 1) + np.arange(w - 1)
+        sl.steady[act] = xs[np.arange(n)[:, None], keep]
+        sl.hlen[act] = np.minimum(w - 1, hi - lo)
+        # the window that ends at row w - 1 + k of xs (the chunk's step k) starts at row k; it
+        # is all test steps if k >= lo and w - 1 + k < hi
         k = np.arange(K)
-        remaining = (sl.end[act][:, None] - 1 - steps) / max(w - 1, 1)
-        slipped = (sl.slip[act] >= 0)[:, None] | ((ks != rules.NEVER)[:, None] & (k >= ks[:, None]))
+        full = (k >= lo[:, None]) & (k + w - 1 < hi[:, None]) & (trun >= w)
+        sel = np.flatnonzero(full.any(axis=1))
+        if not len(sel):
+            return out
+        xs, full, act_s = xs[sel], full[sel], act[sel]
+        ok = full & rules.steady(xs, w, self.steady_band)
+        dp = xs[:, :, :3] - sl.pos0[act_s][:, None]
+        d = np.sqrt(np.einsum("nki,nki->nk", dp, dp))
+        turn = np.sqrt(np.einsum("nki,nki->nk", xs[:, :, 3:6], xs[:, :, 3:6]))
+        remaining = (sl.end[act_s][:, None] - 1 - steps[sel]) / max(w - 1, 1)
+        ks = ks[sel]
+        slipped = (sl.slip[act_s] >= 0)[:, None] | ((ks != rules.NEVER)[:, None] & (k >= ks[:, None]))
         lim_d = np.where(slipped, c.fall_distance, c.slip_distance)
         lim_a = np.where(slipped, math.pi, math.radians(c.slip_angle))
         grow_d = np.maximum(d[:, w - 1:] - d[:, :K], 0.0)
         grow_a = np.maximum(turn[:, w - 1:] - turn[:, :K], 0.0)
-        ok &= (trun >= w) & (d[:, w - 1:] + 2.0 * grow_d * remaining < lim_d)
+        ok &= d[:, w - 1:] + 2.0 * grow_d * remaining < lim_d
         ok &= turn[:, w - 1:] + 2.0 * grow_a * remaining < lim_a
-        return rules.first_true(ok)
+        out[sel] = rules.first_true(ok)
+        return out
 
     def _time(self, s: int, step: int) -> float:
         """[s] test time at the end of ``step`` (0-based, counted from the slot's reset)."""
