@@ -268,6 +268,10 @@ class SimulationConfig:
     timestep: float = 0.002  # [s]
     gravity: float = 9.81  # [m/s^2]
     cone: Literal["elliptic", "pyramidal"] = "elliptic"
+    pyramid_friction: Literal["circumscribed", "inscribed"] = "circumscribed"  # cone = pyramidal:
+    #   "circumscribed" scales the object's friction by sqrt(condim - 1), so that the pyramid
+    #   contains the elliptic (Coulomb) cone of the object's friction; "inscribed": MuJoCo's own
+    #   pyramid of the same coefficients, inside the cone (up to sqrt(condim - 1) weaker)
     impratio: float = 10.0
     integrator: Literal["implicitfast", "implicit", "Euler", "RK4"] = "implicitfast"
     solver: Literal["Newton", "CG", "PGS"] = "Newton"

@@ -32,7 +32,8 @@ from mgg.sim.scene import build_scene
 VARIANTS = {
     "half_dt": {"timestep": 0.001},
     "dt_0.5ms": {"timestep": 0.0005},
-    "pyramidal": {"cone": "pyramidal"},
+    "pyramidal": {"cone": "pyramidal"},  # mgg's pyramid: it contains the elliptic cone
+    "pyramidal_inscribed": {"cone": "pyramidal", "pyramid_friction": "inscribed"},  # MuJoCo's own
     "full_length": {"rest_time": 0.0, "steady_time": 0.0},
     "rest_only": {"steady_time": 0.0},
     "joint_band_2mrad": {"steady_joint_band": 0.002},

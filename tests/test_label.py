@@ -285,6 +285,63 @@ def test_cli_label_stats_show(tmp_path, franka):
     assert res.exit_code == 2 and "out of range" in res.output
 
 
+@pytest.mark.parametrize("condim", [3, 4])
+def test_the_pyramid_contains_the_friction_cone(condim):
+    """A 1 kg box on a plane, pushed sideways with 0.9 mu m g along the contact frame's
+    diagonal and then with 1.2 mu m g along its axis. Coulomb (the elliptic cone) holds the
+    first and lets the second slide; MuJoCo's own pyramid (inscribed) lets the diagonal push
+    slide (it bounds |f1| + |f2| by mu N there); mgg's pyramid, the coefficients x
+    sqrt(condim - 1), contains the cone: it holds both."""
+    from mgg.sim.scene import apply_options, pyramid_scale
+
+    mu, mass, g = 0.5, 1.0, 9.81
+
+    def slide(cone: str, pyramid: str, force: np.ndarray) -> float:
+        cfg = SimulationConfig(cone=cone, pyramid_friction=pyramid, condim=condim)
+        spec = mujoco.MjSpec()
+        apply_options(spec.option, cfg)
+        spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1, 1, 0.1],
+                                friction=[0, 0, 0], condim=condim)
+        body = spec.worldbody.add_body(pos=[0, 0, 0.05])
+        body.add_freejoint()
+        body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.05, 0.05, 0.05], mass=mass,
+                      friction=np.array([mu, 0.005, 0.0001]) * pyramid_scale(cfg),
+                      condim=condim, priority=1)
+        m = spec.compile()
+        d = mujoco.MjData(m)
+        mujoco.mj_step(m, d, 100)  # settle on the plane
+        x0 = d.qpos[:2].copy()
+        d.xfrc_applied[1, :3] = force
+        mujoco.mj_step(m, d, 250)  # 0.5 s
+        return float(np.linalg.norm(d.qpos[:2] - x0))
+
+    weight = mu * mass * g
+    diagonal = 0.9 * weight * np.array([1.0, 1.0, 0.0]) / math.sqrt(2.0)
+    axis = 1.2 * weight * np.array([1.0, 0.0, 0.0])
+    held, slid = 2e-3, 0.02  # [m] in 0.5 s (a slide at 0.2 mu g covers over 0.1 m; a hold
+    #                           near the pyramid's limit creeps under a millimetre)
+    assert slide("elliptic", "circumscribed", diagonal) < held
+    assert slide("elliptic", "circumscribed", axis) > slid
+    assert slide("pyramidal", "inscribed", diagonal) > slid
+    assert slide("pyramidal", "circumscribed", diagonal) < held
+    assert slide("pyramidal", "circumscribed", axis) < held
+
+
+def test_pyramid_friction_scales_the_object_in_the_scene(franka):
+    from mgg.sim.scene import pyramid_scale
+
+    obj = box(100.0)
+    for cone, pyramid, condim, factor in (("elliptic", "circumscribed", 4, 1.0),
+                                          ("pyramidal", "inscribed", 4, 1.0),
+                                          ("pyramidal", "circumscribed", 4, math.sqrt(3.0)),
+                                          ("pyramidal", "circumscribed", 3, math.sqrt(2.0))):
+        sim = SimulationConfig(cone=cone, pyramid_friction=pyramid, condim=condim)
+        assert pyramid_scale(sim) == pytest.approx(factor)
+        m = build_scene(franka, obj, sim).model
+        obj_geoms = m.geom_bodyid == m.body("object").id
+        assert np.allclose(m.geom_friction[obj_geoms, 0], obj.friction * factor)
+
+
 def test_config_strings_become_enums():
     from mgg.sim.scene import apply_options
 

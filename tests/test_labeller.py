@@ -208,6 +208,7 @@ def test_label_shard_states_the_simulated_object_and_settings(tmp_path, franka):
     assert s.object["mass"] == pytest.approx(30 * obj.mass, rel=1e-6)
     assert np.allclose(s.object["inertia"], 30 * np.asarray(obj.inertia))
     assert s.attrs["sim_noslip_iterations"] == 3 and s.attrs["sim_cone"] == "elliptic"
+    assert s.attrs["sim_pyramid_friction"] == "circumscribed"
     assert s.attrs["sim_solver"] == "Newton" and s.attrs["physics_dt"] == cfg.simulation.timestep
     assert s.attrs["disturbance_enabled"] == 0
     assert s.attrs["disturbance_onset"] == "momentum" and s.attrs["disturbance_onset_momentum"] > 0

@@ -48,7 +48,7 @@ def simulation_attrs(cfg: Config) -> dict[str, Any]:
     """The settings that produced a label or transfer shard's outcomes, as shard attributes."""
     sim, dist = cfg.simulation, cfg.disturbance
     attrs: dict[str, Any] = {"physics_dt": float(sim.timestep)}
-    for k in ("backend", "cone", "solver", "integrator", "iterations", "noslip_iterations",
+    for k in ("backend", "cone", "pyramid_friction", "solver", "integrator", "iterations", "noslip_iterations",
               "impratio", "condim", "multiccd", "gravity", "test_time", "settle_time",
               "rest_time", "steady_time", "max_penetration", "contact_mass", "transfer_release"):
         v = getattr(sim, k)

@@ -115,6 +115,21 @@ def contact_solref(cfg: SimulationConfig, mass: float) -> tuple[float, float]:
     return (tc, ratio)
 
 
+def pyramid_scale(cfg: SimulationConfig) -> float:
+    """Factor on the object's friction coefficients (sliding, torsional, rolling) in MuJoCo.
+
+    An elliptic cone is Coulomb's: the friction forces and moments, each over its
+    coefficient, lie in a ball of radius the normal force. MuJoCo's pyramidal cone (edges at
+    +-mu along each of the condim - 1 friction directions) bounds their sum of absolute values
+    instead: a pyramid inside that ball, touching it on the axes and sqrt(condim - 1) times
+    smaller between them, where a grasp that both slides and twists needs its friction.
+    ``pyramid_friction = "circumscribed"`` scales the coefficients by sqrt(condim - 1), so the
+    pyramid contains the cone; "inscribed" (and any elliptic cone) keeps them (1)."""
+    if cfg.cone == "pyramidal" and cfg.pyramid_friction == "circumscribed":
+        return math.sqrt(int(cfg.condim) - 1)
+    return 1.0
+
+
 def contact_solimp(cfg: SimulationConfig, mass: float) -> tuple[float, ...]:
     """solimp of the object's contacts: with :func:`contact_solref`, one stiffness in force
     terms for every object.
@@ -297,7 +312,7 @@ def _add_object_and_hold(spec: Any, obj: Any, sim: SimulationConfig, mu: float) 
         g.condim = int(sim.condim)
         fr = np.array(g.friction, dtype=float)
         fr[0] = mu
-        g.friction = fr
+        g.friction = fr * pyramid_scale(sim)
         g.solref = contact_solref(sim, float(obj.mass))
         g.solimp = contact_solimp(sim, float(obj.mass))
     spec.worldbody.add_body(name=ANCHOR_BODY, mocap=True)
