@@ -124,6 +124,10 @@ def execute(cfg: Config, plan: RunPlan, out: Path, argv: list[str], *,
             result = run_plan(cfg, plan, out, progress=progress, command=["mgg", *argv],
                               reports=reports)
     except (RunInterrupted, KeyboardInterrupt):
+        # the run is stopped and its manifest written: a signal during the exit (a second
+        # Ctrl-C, one still pending) must not turn it into a kill by SIGINT
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
         click.echo(f"mgg: interrupted; complete shards are kept. Resume with: "
                    f"{resume_command(argv, out)}", err=True)
         sys.exit(130)
