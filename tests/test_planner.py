@@ -503,6 +503,39 @@ def test_two_finger_starts_straddle_surface_pairs(cube):
     assert np.allclose(np.abs(np.einsum("ij,ij->i", closing, nrm[idx])), 1.0, atol=1e-6)
 
 
+def test_pair_grasps_close_on_both_pads_and_skip_kept_poses(cube):
+    """Surface-pair grasps: free when open, both pads touch once closed, the same for a seed,
+    and a pose near one already kept is not offered again."""
+    from mgg.grippers.registry import get_gripper
+    from mgg.planner.autograsp import autograsp
+    from mgg.planner.planner import AUTOGRASP_MARGIN, GraspPlanner
+
+    cfg = Config().planner
+    planner = GraspPlanner(get_gripper("franka"), cube, cfg)
+    x, tested = planner.pair_grasps(64, np.random.default_rng(5))
+    assert len(x) > 20 and tested >= len(x)
+    x2, _ = planner.pair_grasps(64, np.random.default_rng(5))
+    assert np.array_equal(x, x2)
+    base, q0 = planner.space.base_T(x), planner.space.driven(x)
+    assert np.allclose(q0, planner.q_open[planner._driven_idx])
+    gT = planner.kin.geom_T(planner.forward(base, q0))
+    assert planner.sweep_penetration(gT).max() <= cfg.collision_margin
+    q, hit = autograsp(planner.kin, planner.exact_penetration, base, q0, planner.q_close,
+                       AUTOGRASP_MARGIN * cfg.collision_margin, steps=cfg.autograsp_steps,
+                       dependence=planner.dependence, sweep=planner.sweep_penetration)
+    pts, _ = planner.kin.contacts(planner.forward(base, q))
+    d = np.abs(planner.sdf_distance(pts.reshape(-1, 3)).reshape(pts.shape[:2]))
+    fa, fb = planner._fingers
+    both = (d[:, fa].min(axis=1) <= cfg.contact_threshold) & (d[:, fb].min(axis=1) <= cfg.contact_threshold)
+    assert both.mean() > 0.9
+    # with those poses kept, the same draw offers none of them again
+    kept = planner.space.palm_T(x)
+    x3, _ = planner.pair_grasps(64, np.random.default_rng(5), kept)
+    if len(x3):
+        d3 = pose_distance(planner.space.palm_T(x3)[:, None], kept[None], planner.radius)
+        assert d3.min() >= cfg.dedup_threshold
+
+
 def test_closing_with_a_cheap_sweep_ends_exactly_legal(cube):
     """The closing increments may use a test that misses penetration (here: none at all); the
     exact test where the sweep stopped and the bisection still end collision-free."""

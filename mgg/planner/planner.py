@@ -8,6 +8,8 @@ their fingers opened where they rest inside the convex parts, and closed kinemat
 contact, checked exactly against the object's convex parts (the
 geometry MuJoCo simulates), scored (energy terms) and de-duplicated against everything kept
 so far; the kept ones get their epsilon from where their geometry touches the object. Rounds repeat until ``num_candidates`` grasps are kept.
+A two-finger gripper's round closes as well grasps across surface pairs that are not annealed
+(``GraspPlanner.pair_grasps``: chosen by a predicted closing, and not near a grasp kept before).
 
 Everything random comes from the ``numpy.random.Generator`` passed in, so a seed fixes the
 result exactly.
@@ -28,7 +30,7 @@ from mgg.planner import kernels
 from mgg.planner.annealing import Schedule, anneal, descend
 from mgg.planner.autograsp import autograsp, joint_dependence
 from mgg.planner.candidates import Candidates
-from mgg.planner.dedup import dedup
+from mgg.planner.dedup import dedup, pose_distance
 from mgg.planner.energy import ContactEnergy, EnergyResult, is_legal
 from mgg.planner.field import GridDistance, sdf_penetration
 from mgg.planner.mujoco_check import MujocoCheck
@@ -60,6 +62,15 @@ CONTACTS_PER_GEOM = 3
 PAIR_STEP, PAIR_CLEARANCE = 0.002, 0.004
 #: approach directions tried per surface pair (the one with the palm farthest outside is used)
 PAIR_APPROACHES = 6
+#: surface-pair grasps of two-finger grippers (:meth:`GraspPlanner.pair_grasps`): poses tried
+#: per surface pair (random approach across the pair and depth along the pads), the closing
+#: fractions tabulated for the predicted closing, the gap [m] beyond the pair's thickness the
+#: predicted closing is bisected from, and its halvings
+PAIR_VARIANTS, PAIR_TABLE, PAIR_OPEN_GAP, PAIR_BISECTIONS = 48, 65, 0.010, 4
+#: the share of a round's surface-pair grasps used, those of lowest predicted energy
+PAIR_KEEP = 0.5
+#: free variants per surface pair whose closing is predicted (the first ones drawn)
+PAIR_CLOSINGS = 16
 #: why closed states were not kept (counts in the plan's stats, and so in the shard's attributes)
 REJECTIONS = ("rejected_penetrating", "rejected_no_touch", "rejected_mujoco", "rejected_one_finger",
               "rejected_duplicate")
@@ -74,9 +85,10 @@ REJECTION_REASONS = {
                            "planner.contact_threshold (a two-finger grasp needs both)",
     "rejected_duplicate": "duplicates: the new grasps are near-duplicates of kept ones "
                           "(planner.dedup_threshold)"}
-#: the automatic round limit: rounds go on past the usual number while a round still adds
-#: MIN_YIELD new candidates per chain, up to EXTRA_ROUNDS times that number
-MIN_YIELD, EXTRA_ROUNDS = 0.02, 4
+#: the automatic round limit: rounds go on past the usual number while the last YIELD_ROUNDS
+#: rounds still add MIN_YIELD new candidates per chain (their mean: one poor round does not
+#: stop a pair that still finds grasps), up to EXTRA_ROUNDS times that number
+MIN_YIELD, EXTRA_ROUNDS, YIELD_ROUNDS = 0.02, 4, 3
 #: how many times a planned pose that penetrates the convex parts is moved back before closing
 BACKOFF_EXACT = 2
 #: halvings of the opening fraction of a planned posture's penetrating fingers (open_to_legal)
@@ -133,6 +145,7 @@ class GraspPlanner:
         self.reach, self.finger_length = self._reach()
         self._fingers = self._finger_groups()
         self._jaw = self._jaw_geometry()
+        self._gap = self._gap_table()
         # MuJoCo's collision detection on the convex parts has the last word
         self.mujoco_check = MujocoCheck(gripper, obj) if obj.parts else None
         self.space = make_space(self.kin, self.center, 0.5 * (hi - lo), self.reach,
@@ -324,6 +337,150 @@ class GraspPlanner:
             return None
         return axis / width, width, 0.5 * (a + b)
 
+    def _gap_table(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Two-finger grippers: the gap [m] between the pads along the closing axis (T,) at
+        closing fractions (T,) from the open to the closed posture (all driven joints moved
+        together), decreasing; None for other grippers or where the gap does not shrink
+        monotonically."""
+        if self._jaw is None:
+            return None
+        axis = self._jaw[0]
+        s = np.linspace(0.0, 1.0, PAIR_TABLE)
+        q = self._q_open_d + s[:, None] * (self.q_close - self._q_open_d)
+        pts, _ = self.kin.contacts(self.kin.forward(self.kin.full_from_driven(q)))
+        T = invert(self.gripper.T_palm_in_base)
+        p = pts @ T[:3, :3].T + T[:3, 3]
+        gap = (p[:, self._fingers[1]].mean(axis=1) - p[:, self._fingers[0]].mean(axis=1)) @ axis
+        if not np.all(np.diff(gap) < 0):
+            return None
+        # depths along the approach axis of the pads' virtual contacts, open
+        pads = p[0, np.concatenate(self._fingers), 2]
+        self._pad_span = float(pads.min()), float(pads.max())
+        return s, gap
+
+    def _pair_thickness(self, pts: np.ndarray, nrm: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Surface points (n, 3) with outward normals (n, 3) whose inward normal leaves the object
+        within the opening less ``PAIR_CLEARANCE`` (the distance field, marched in steps of
+        ``PAIR_STEP``): their indices (k,), unit normals (n, 3) and the object's thickness there
+        (k,) [m]."""
+        width = self._jaw[1]
+        n = nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
+        ts = np.arange(PAIR_STEP, width - PAIR_CLEARANCE, PAIR_STEP)
+        if len(ts) == 0:
+            return np.zeros(0, dtype=np.int64), n, np.zeros(0)
+        probe = pts[:, None, :] - ts[None, :, None] * n[:, None, :]  # (n, T, 3)
+        outside = self.sdf_distance(probe.reshape(-1, 3)).reshape(len(pts), len(ts)) > 0
+        # the first exit after having been inside (the first probe is just inside the surface)
+        exits = outside & ~outside[:, :1]
+        idx = np.flatnonzero(exits.any(axis=1))
+        return idx, n, ts[np.argmax(exits[idx], axis=1)]
+
+    def pair_grasps(self, n: int, rng: np.random.Generator,
+                    kept_T: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+        """Two-finger grippers: grasp states (k, V) across surface pairs, chosen by a predicted
+        closing rather than annealed (an antipodal sampler: the annealer's coarse test lets a
+        pad cross a thin wall, and its chains gather where the energy is lowest, so on an object
+        wider than the opening almost everywhere few of its states close on both pads and most
+        of those are near-duplicates).
+
+        For n random surface points with a pair (:meth:`_pair_thickness`), ``PAIR_VARIANTS``
+        palm poses each (:meth:`_pair_variants`). A pose is a candidate where the open gripper
+        is free (the fine samples against the distance field; the first ``PAIR_CLOSINGS`` free
+        ones of a point go on), where closing is predicted to touch with both fingers
+        (:meth:`_pair_closing`) and where its palm pose is no
+        near-duplicate of one in ``kept_T`` (N, 4, 4) (``dedup_threshold``: the grasp would be
+        dropped). Of each point's candidates the one of lowest predicted energy is taken, and
+        of those the ``PAIR_KEEP`` share of lowest predicted energy is used (the best of what
+        is still new, round by round). Returns the states (open fingers) and the number of
+        postures tested."""
+        V = len(self.space.names)
+        if self._gap is None or n <= 0:
+            return np.zeros((0, V)), 0
+        pts, nrm = sample_surface(self.vertices, self.faces, n, rng)
+        idx, nn, thick = self._pair_thickness(pts, nrm)
+        m = len(idx)
+        if m == 0:
+            return np.zeros((0, V)), 0
+        T = self._pair_variants(pts[idx], nn[idx], thick, rng)
+        th = np.broadcast_to(thick, (PAIR_VARIANTS, m)).reshape(-1)
+        base = T @ invert(self.gripper.T_palm_in_base)
+        q_open = np.broadcast_to(self._q_open_d, (len(T), len(self._q_open_d)))
+        free = self.sweep_penetration(self.kin.geom_T(self.forward(base, q_open))).max(axis=1)
+        free = (free <= self.cfg.collision_margin).reshape(PAIR_VARIANTS, m)
+        lv = np.flatnonzero(free & (np.cumsum(free, axis=0) <= PAIR_CLOSINGS))  # the first few
+        ok, energy = np.zeros(len(T), dtype=bool), np.full(len(T), np.inf)
+        if len(lv):
+            ok[lv], energy[lv] = self._pair_closing(base[lv], th[lv])
+        ok[ok] = ~self._near_kept(T[ok], kept_T)
+        energy = np.where(ok, energy, np.inf).reshape(PAIR_VARIANTS, m)
+        best = np.argmin(energy, axis=0)
+        e_best = energy[best, np.arange(m)]
+        has = np.flatnonzero(np.isfinite(e_best))
+        has = has[np.argsort(e_best[has], kind="stable")[: math.ceil(PAIR_KEEP * len(has))]]
+        sel = best[has] * m + has
+        x = self.space.encode(T[sel], np.broadcast_to(self._q_open_d, (len(sel), len(self._q_open_d))))
+        return x, len(T) + (PAIR_BISECTIONS + 1) * len(lv)
+
+    def _pair_variants(self, pts: np.ndarray, nrm: np.ndarray, thick: np.ndarray,
+                       rng: np.random.Generator) -> np.ndarray:
+        """``PAIR_VARIANTS`` palm poses (K * m, 4, 4) (variant-major) for each of m surface
+        pairs (points (m, 3), unit outward normals (m, 3), thickness (m,)): the pads' midpoint
+        on the pair's midpoint, the closing axis along the normal, the approach a random
+        direction across it and the pair at a random depth along the pads' virtual contacts."""
+        axis, _, mid = self._jaw
+        K, m = PAIR_VARIANTS, len(pts)
+        centre = pts - 0.5 * thick[:, None] * nrm
+        A = -nrm
+        r = rng.normal(size=(K, m, 3))
+        Z = r - np.einsum("kij,ij->ki", r, A)[..., None] * A
+        Z /= np.maximum(np.linalg.norm(Z, axis=2, keepdims=True), 1e-12)
+        za = np.array([0.0, 0.0, 1.0])
+        palm = np.stack([axis, np.cross(za, axis), za], axis=0)  # rows: palm-frame A, B, Z
+        R = np.stack([np.broadcast_to(A, Z.shape), np.cross(Z, A), Z], axis=3) @ palm
+        depth = rng.uniform(*self._pad_span, (K, m)) - mid[2]
+        T = np.tile(np.eye(4), (K, m, 1, 1))
+        T[..., :3, :3] = R
+        T[..., :3, 3] = centre[None] - np.einsum("kmij,kmj->kmi", R, mid + depth[..., None] * za)
+        return T.reshape(-1, 4, 4)
+
+    def _pair_closing(self, base: np.ndarray, thick: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The predicted closing of open grippers (base poses (B, 4, 4)) across pairs of
+        thickness (B,) [m]: all driven joints closed together to the fraction where the pads are
+        as far apart as the pair is thick (the gap table), bisected ``PAIR_BISECTIONS`` times
+        from one ``PAIR_OPEN_GAP`` wider (the fine samples against the distance field). Returns
+        (B,) bool, free there with a virtual contact of each finger within
+        ``contact_threshold``, and (B,) the energy there."""
+        s_tab, gap_tab = self._gap
+        margin = self.cfg.collision_margin
+        hi = np.interp(thick, gap_tab[::-1], s_tab[::-1])  # np.interp wants increasing gaps
+        lo = np.interp(thick + PAIR_OPEN_GAP, gap_tab[::-1], s_tab[::-1])
+
+        def closed(f: np.ndarray):
+            fk = self.forward(base, self._q_open_d + f[:, None] * (self.q_close - self._q_open_d))
+            return self.sweep_penetration(self.kin.geom_T(fk)).max(axis=1), fk
+
+        for _ in range(PAIR_BISECTIONS):
+            f = 0.5 * (lo + hi)
+            bad = closed(f)[0] > AUTOGRASP_MARGIN * margin
+            lo, hi = np.where(bad, lo, f), np.where(bad, f, hi)
+        pen, fk = closed(lo)
+        e = self.energy(*self.kin.contacts(fk), self.sdf_query)
+        touch = np.abs(e.contact_distance) <= self.cfg.contact_threshold
+        both = touch[:, self._fingers[0]].any(axis=1) & touch[:, self._fingers[1]].any(axis=1)
+        return both & (pen <= margin), e.total
+
+    def _near_kept(self, T: np.ndarray, kept_T: np.ndarray | None) -> np.ndarray:
+        """(B,) bool: palm poses (B, 4, 4) within ``dedup_threshold`` of one in ``kept_T``."""
+        near = np.zeros(len(T), dtype=bool)
+        if kept_T is None or len(kept_T) == 0 or len(T) == 0:
+            return near
+        from scipy.spatial import cKDTree
+
+        hits = cKDTree(kept_T[:, :3, 3]).query_ball_point(T[:, :3, 3], self.cfg.dedup_threshold * self.radius)
+        for i, js in enumerate(hits):
+            near[i] = bool(js) and bool((pose_distance(T[i], kept_T[js], self.radius) < self.cfg.dedup_threshold).any())
+        return near
+
     def _pair_poses(self, pts: np.ndarray, nrm: np.ndarray,
                     rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """Palm poses with the jaws across surface pairs: for surface points (n, 3) with outward
@@ -333,19 +490,9 @@ class GraspPlanner:
         the closing axis along the normal and the approach axis a random direction across it.
         Returns the indices of the points with a pair and their palm poses (k, 4, 4)."""
         axis, width, mid = self._jaw
-        n = nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
-        ts = np.arange(PAIR_STEP, width - PAIR_CLEARANCE, PAIR_STEP)
-        if len(ts) == 0:
-            return np.zeros(0, dtype=np.int64), np.zeros((0, 4, 4))
-        probe = pts[:, None, :] - ts[None, :, None] * n[:, None, :]  # (n, T, 3)
-        outside = self.sdf_distance(probe.reshape(-1, 3)).reshape(len(pts), len(ts)) > 0
-        # the first exit after having been inside (the first probe is just inside the surface)
-        exits = outside & ~outside[:, :1]
-        ok = exits.any(axis=1)
-        idx = np.flatnonzero(ok)
+        idx, n, thick = self._pair_thickness(pts, nrm)
         if len(idx) == 0:
             return idx, np.zeros((0, 4, 4))
-        thick = ts[np.argmax(exits[idx], axis=1)]
         centre = pts[idx] - 0.5 * thick[:, None] * n[idx]
         # object frame: closing axis A = -n (from the first pad, outside the point, inward),
         # approach Z a random unit vector across it, B = Z x A
@@ -369,8 +516,13 @@ class GraspPlanner:
 
     # -------------------------------------------------------------------- one round
 
-    def round(self, n_chains: int, rng: np.random.Generator) -> tuple[Candidates, dict]:
-        """Anneal ``n_chains`` chains, close, check exactly; the legal, touching grasps."""
+    def round(self, n_chains: int, rng: np.random.Generator,
+              kept_T: np.ndarray | None = None) -> tuple[Candidates, dict]:
+        """Anneal ``n_chains`` chains, close, check exactly; the legal, touching grasps.
+
+        A two-finger gripper closes as well the surface-pair grasps (:meth:`pair_grasps`) of
+        ``n_chains`` random surface points that are no near-duplicates of the palm poses
+        ``kept_T`` (N, 4, 4) kept so far."""
         cfg = self.cfg
         t0 = time.perf_counter()
         x0 = self.initial_states(n_chains, rng)
@@ -387,6 +539,9 @@ class GraspPlanner:
             dres = descend(x, es[ok], self.evaluate, self.energy_of, self.space.bounds,
                            DESCENT_ITERATIONS, DESCENT_STEP, DESCENT_TOL)
             x, n_desc = dres.x, dres.evaluations
+        n_legal = len(x)
+        xp, n_pair = self.pair_grasps(n_chains, rng, kept_T)  # none for other grippers
+        x, n_desc = np.concatenate([x, xp]), n_desc + n_pair
         t1 = time.perf_counter()
         qd0 = self.space.driven(x)
         base = self.back_off(self.space.base_T(x), qd0)
@@ -442,7 +597,7 @@ class GraspPlanner:
             "pregrasp_joints": self.kin.full_from_driven(qd0[idx]),
             "energy": e.total, **{f"energy_{t}": v for t, v in e.terms.items()},
             "epsilon": eps, "contact_distance": d, "penetration": pen[idx]})
-        info = {"chains": n_chains, "legal_states": int(ok.sum()), "kept": len(idx),
+        info = {"chains": n_chains, "legal_states": len(x), "pair_states": len(x) - n_legal, "kept": len(idx),
                 "evaluations": res.evaluations + n_desc, "anneal_s": t1 - t0, "autograsp_s": t2 - t1,
                 "score_s": t3 - t2, **rejected}
         return cand, info
@@ -545,25 +700,27 @@ class GraspPlanner:
         kept_T = np.zeros((0, 4, 4))
         have = 0
         # auto: 4 rounds' worth of chains per round needed at full yield, plus 4; past that,
-        # rounds go on (up to 4 times as many) while each still adds at least MIN_YIELD new
-        # candidates per chain: a gripper that grasps the object rarely (the H5 on the mug's
+        # rounds go on (up to 4 times as many) while the last rounds still add at least MIN_YIELD
+        # new candidates per chain: a gripper that grasps the object rarely (the H5 on the mug's
         # rim and handle) still reaches its number, one that cannot grasp it stops
         soft_rounds = 4 * math.ceil(num / cfg.chains) + 4
         max_rounds = cfg.max_rounds or EXTRA_ROUNDS * soft_rounds
         stats = {"requested": num, "rounds": 0, "chains": 0, "evaluations": 0, "anneal_s": 0.0,
                  "autograsp_s": 0.0, "score_s": 0.0, "dedup_s": 0.0, "closed_legal": 0,
-                 "legal_states": 0, "surplus": 0, **dict.fromkeys(REJECTIONS, 0)}
+                 "legal_states": 0, "pair_states": 0, "surplus": 0, **dict.fromkeys(REJECTIONS, 0)}
         # new candidates per chain: first guessed from the states each chain gives (most close
         # legally and are new early on), then the last round's; a round is sized to what is
         # still missing at that rate (with 20% to spare), not to ``chains``
         yield_rate = YIELD_GUESS * max(cfg.states_per_chain, 1)
+        last: list[float] = []  # new candidates per chain of each round; their recent mean stops
+        recent = yield_rate
         t_start = time.perf_counter()
         while have < num and stats["rounds"] < max_rounds:
-            if not cfg.max_rounds and stats["rounds"] >= soft_rounds and yield_rate < MIN_YIELD:
+            if not cfg.max_rounds and stats["rounds"] >= soft_rounds and recent < MIN_YIELD:
                 break
             need = num - have
             n_chains = int(min(cfg.chains, max(32, math.ceil(1.2 * need / max(yield_rate, 0.02)))))
-            cand, info = self.round(n_chains, rng)
+            cand, info = self.round(n_chains, rng, kept_T)
             t0 = time.perf_counter()
             palm_T = pose_to_mat(cand["pose"]) if len(cand) else np.zeros((0, 4, 4))
             order = np.argsort(cand["energy"], kind="stable")
@@ -571,6 +728,8 @@ class GraspPlanner:
             stats["rejected_duplicate"] += len(cand) - len(idx)
             stats["surplus"] += max(len(idx) - need, 0)
             yield_rate = len(idx) / n_chains
+            last.append(yield_rate)
+            recent = float(np.mean(last[-YIELD_ROUNDS:]))
             idx = idx[: need]
             t1 = time.perf_counter()
             stats["dedup_s"] += t1 - t0
@@ -585,7 +744,7 @@ class GraspPlanner:
             stats["chains"] += n_chains
             stats["evaluations"] += info["evaluations"]
             stats["closed_legal"] += info["kept"]
-            for k in ("anneal_s", "autograsp_s", "score_s", "legal_states", *REJECTIONS[:-1]):
+            for k in ("anneal_s", "autograsp_s", "score_s", "legal_states", "pair_states", *REJECTIONS[:-1]):
                 stats[k] += info[k]
             log.debug("round %d: %d chains, %d legal closed, %d new (total %d of %d)",
                       stats["rounds"], n_chains, info["kept"], len(idx), have, num)
@@ -598,8 +757,8 @@ class GraspPlanner:
                             for k in REJECTIONS)
             main = max(REJECTIONS, key=lambda k: stats[k])
             stop = ("max_rounds" if stats["rounds"] >= max_rounds else
-                    f"the last round added {yield_rate:.3f} new candidates per chain, "
-                    f"under {MIN_YIELD}")
+                    f"the last {min(YIELD_ROUNDS, len(last))} rounds added {recent:.3f} new candidates "
+                    f"per chain, under {MIN_YIELD}")
             log.warning("%s on %s: only %d of %d candidates after %d rounds (%s); of %d "
                         "annealed states closed, rejected: %s; mostly %s", self.gripper.name,
                         self.obj.id, have, num, stats["rounds"], stop, stats["legal_states"], why,
