@@ -25,7 +25,7 @@ from mgg.io.shards import read_shard
 from mgg.objects.loaders import find_object
 from mgg.objects.prepare import prepare_object
 from mgg.report.stats import tie_share
-from mgg.sim.labeller import label_batch
+from mgg.sim.labeller import PALM_DIRECTIONS, label_batch
 from mgg.sim.scene import build_scene
 
 
@@ -80,13 +80,16 @@ def main() -> None:
             poses, joints = d.grasps["pose"][:args.n], d.grasps["joints"][:args.n]
             c0 = time.process_time()
             rs = {k: label(g, o, poses, joints, c) for k, c in variants.items()}
-            acc = per.setdefault(g, {k: [] for k in ("base", "low_mu", "heavy_both", "light_both")})
+            acc = per.setdefault(g, {k: [] for k in ("base", "low_mu", "heavy_both", "light_both",
+                                                     "heavy_dirs", "light_dirs")})
             held = rs["base"].status == "held"
             acc["base"].append(rs["base"].robustness[held])
             acc["low_mu"].append(rs["low_mu"].robustness[held])
             both = held & (rs["heavy"].status == "held")
             acc["heavy_both"].append(rs["heavy"].robustness[both])
             acc["light_both"].append(rs["base"].robustness[both])
+            acc["heavy_dirs"].append(rs["heavy"].disturbance[both])
+            acc["light_dirs"].append(rs["base"].disturbance[both])
             print(f"  {g}/{o}: {len(poses)} candidates, {held.sum()} held, "
                   f"{time.process_time() - c0:.1f} cpu-s", flush=True)
     cap = base.disturbance.cap
@@ -106,6 +109,20 @@ def main() -> None:
         print(f"{g:10s} {r.size:5d} {q[0]:6.1f} {q[1]:6.1f} {q[2]:6.1f} {tie_share(r):9.1f} "
               f"{100 * np.mean(r >= cap * (1 - 1e-6)):8.1f} {np.median(r):9.1f} "
               f"{np.median(a['low_mu']):9.1f} {a['heavy_both'].size:9d} {lower:15.1f}")
+    # per direction of the push (palm frame; +z from the palm toward the object, along gravity
+    # in the fall-off test): the share of grasps held at both densities whose heavier object
+    # resists less or equal, and the median force of each
+    names = [("+" if v[np.flatnonzero(v)[0]] > 0 else "-") + "xyz"[np.flatnonzero(v)[0]]
+             for v in PALM_DIRECTIONS]
+    print("\nper direction (held at both densities): heavier lower %, median light / heavy [N]")
+    print(f"{'gripper':10s} " + " ".join(f"{n:>18s}" for n in names))
+    for g in gripper_order(per):
+        hd, ld = np.concatenate(per[g]["heavy_dirs"]), np.concatenate(per[g]["light_dirs"])
+        if not len(hd):
+            continue
+        low = 100 * np.mean(hd <= ld + 1e-9, axis=0)
+        ml, mh = np.median(ld, axis=0), np.median(hd, axis=0)
+        print(f"{g:10s} " + " ".join(f"{low[k]:5.1f} {ml[k]:5.1f}/{mh[k]:5.1f}" for k in range(len(names))))
 
 
 if __name__ == "__main__":
