@@ -64,16 +64,14 @@ def slip_measure(pos: np.ndarray, quat: np.ndarray, pos0: np.ndarray, quat0: np.
 def rotation_vector(quat: np.ndarray, quat0: np.ndarray) -> np.ndarray:
     """(n, K, 3) rotation vector [rad] that turns ``quat0`` (n, 4) into ``quat`` (n, K, 4)
     (MuJoCo's w, x, y, z order); its norm is the turn :func:`turned` compares."""
-    w, x, y, z = np.moveaxis(np.asarray(quat0, dtype=float), -1, 0)
-    # conj(q0) q as a matrix on q: the rows are conj(q0)'s Hamilton product coefficients
-    left = np.stack([np.stack([w, x, y, z], -1), np.stack([-x, w, z, -y], -1),
-                     np.stack([-y, -z, w, x], -1), np.stack([-z, y, -x, w], -1)], -2)
-    r = np.einsum("nij,nkj->nki", left, quat)
-    rw = r[..., :1]
-    rv = np.where(rw < 0, -r[..., 1:], r[..., 1:])
-    s = np.sqrt(np.einsum("nki,nki->nk", rv, rv))[..., None]
+    from mgg.transforms import quat_multiply
+
+    r = quat_multiply(quat0[:, None] * np.array([1.0, -1.0, -1.0, -1.0]), quat)  # conj(q0) q
+    rw, rv = r[..., :1], r[..., 1:]
+    rv = np.where(rw < 0, -rv, rv)
+    s = np.linalg.norm(rv, axis=-1, keepdims=True)
     angle = 2.0 * np.arctan2(s, np.abs(rw))
-    return rv * np.where(s > 0, angle / np.where(s > 0, s, 1.0), 0.0)
+    return np.where(s > 0, rv * (angle / np.where(s > 0, s, 1.0)), 0.0)
 
 
 def steady(x: np.ndarray, window: int, band: np.ndarray) -> np.ndarray:
