@@ -18,6 +18,20 @@ def pose_distance(Ta: np.ndarray, Tb: np.ndarray, radius: float) -> np.ndarray:
     return np.maximum(dt, ang / (2.0 * np.pi))
 
 
+def near_any(palm_T: np.ndarray, kept_T: np.ndarray | None, radius: float,
+             threshold: float) -> np.ndarray:
+    """(N,) bool: palm poses (N, 4, 4) within ``threshold`` of any of ``kept_T`` (K, 4, 4)."""
+    from scipy.spatial import cKDTree
+
+    near = np.zeros(len(palm_T), dtype=bool)
+    if kept_T is None or len(kept_T) == 0 or len(palm_T) == 0:
+        return near
+    tree = cKDTree(kept_T[:, :3, 3])
+    for i, js in enumerate(tree.query_ball_point(palm_T[:, :3, 3], threshold * radius)):
+        near[i] = bool(js) and bool((pose_distance(palm_T[i], kept_T[js], radius) < threshold).any())
+    return near
+
+
 def dedup(palm_T: np.ndarray, order: np.ndarray, radius: float, threshold: float,
           kept_T: np.ndarray | None = None) -> np.ndarray:
     """Indices of the grasps to keep, in ``order`` (best first), greedily.
@@ -33,12 +47,7 @@ def dedup(palm_T: np.ndarray, order: np.ndarray, radius: float, threshold: float
         return np.asarray(order, dtype=np.int64)[:n]
     pos = palm_T[:, :3, 3]
     r = threshold * radius
-    alive = np.ones(n, dtype=bool)
-    if kept_T is not None and len(kept_T):
-        tree_k = cKDTree(kept_T[:, :3, 3])
-        for i, js in enumerate(tree_k.query_ball_point(pos, r)):
-            if js and (pose_distance(palm_T[i], kept_T[js], radius) < threshold).any():
-                alive[i] = False
+    alive = ~near_any(palm_T, kept_T, radius, threshold)
     tree = cKDTree(pos)
     pairs = tree.query_pairs(r, output_type="ndarray")
     if len(pairs):

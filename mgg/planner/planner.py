@@ -30,7 +30,7 @@ from mgg.planner import kernels
 from mgg.planner.annealing import Schedule, anneal, descend
 from mgg.planner.autograsp import autograsp, joint_dependence
 from mgg.planner.candidates import Candidates
-from mgg.planner.dedup import dedup, pose_distance
+from mgg.planner.dedup import dedup, near_any
 from mgg.planner.energy import ContactEnergy, EnergyResult, is_legal
 from mgg.planner.field import GridDistance, sdf_penetration
 from mgg.planner.mujoco_check import MujocoCheck
@@ -411,7 +411,7 @@ class GraspPlanner:
         ok, energy = np.zeros(len(T), dtype=bool), np.full(len(T), np.inf)
         if len(lv):
             ok[lv], energy[lv] = self._pair_closing(base[lv], th[lv])
-        ok[ok] = ~self._near_kept(T[ok], kept_T)
+        ok[ok] = ~near_any(T[ok], kept_T, self.radius, self.cfg.dedup_threshold)
         energy = np.where(ok, energy, np.inf).reshape(PAIR_VARIANTS, m)
         best = np.argmin(energy, axis=0)
         e_best = energy[best, np.arange(m)]
@@ -431,9 +431,7 @@ class GraspPlanner:
         K, m = PAIR_VARIANTS, len(pts)
         centre = pts - 0.5 * thick[:, None] * nrm
         A = -nrm
-        r = rng.normal(size=(K, m, 3))
-        Z = r - np.einsum("kij,ij->ki", r, A)[..., None] * A
-        Z /= np.maximum(np.linalg.norm(Z, axis=2, keepdims=True), 1e-12)
+        Z = _across(A, K, rng)
         za = np.array([0.0, 0.0, 1.0])
         palm = np.stack([axis, np.cross(za, axis), za], axis=0)  # rows: palm-frame A, B, Z
         R = np.stack([np.broadcast_to(A, Z.shape), np.cross(Z, A), Z], axis=3) @ palm
@@ -469,18 +467,6 @@ class GraspPlanner:
         both = touch[:, self._fingers[0]].any(axis=1) & touch[:, self._fingers[1]].any(axis=1)
         return both & (pen <= margin), e.total
 
-    def _near_kept(self, T: np.ndarray, kept_T: np.ndarray | None) -> np.ndarray:
-        """(B,) bool: palm poses (B, 4, 4) within ``dedup_threshold`` of one in ``kept_T``."""
-        near = np.zeros(len(T), dtype=bool)
-        if kept_T is None or len(kept_T) == 0 or len(T) == 0:
-            return near
-        from scipy.spatial import cKDTree
-
-        hits = cKDTree(kept_T[:, :3, 3]).query_ball_point(T[:, :3, 3], self.cfg.dedup_threshold * self.radius)
-        for i, js in enumerate(hits):
-            near[i] = bool(js) and bool((pose_distance(T[i], kept_T[js], self.radius) < self.cfg.dedup_threshold).any())
-        return near
-
     def _pair_poses(self, pts: np.ndarray, nrm: np.ndarray,
                     rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """Palm poses with the jaws across surface pairs: for surface points (n, 3) with outward
@@ -498,16 +484,17 @@ class GraspPlanner:
         # approach Z a random unit vector across it, B = Z x A
         A = -n[idx]
         # of PAIR_APPROACHES random approach directions the one whose palm is farthest outside
-        r = rng.normal(size=(PAIR_APPROACHES, len(idx), 3))
-        Z = r - np.einsum("kij,ij->ki", r, A)[..., None] * A
-        Z /= np.maximum(np.linalg.norm(Z, axis=2, keepdims=True), 1e-12)
+        Z = _across(A, PAIR_APPROACHES, rng)
         palm_d = self.sdf_distance((centre - mid[2] * Z).reshape(-1, 3)).reshape(PAIR_APPROACHES, -1)
         Z = Z[np.argmax(palm_d, axis=0), np.arange(len(idx))]
         B = np.cross(Z, A)
         za = np.array([0.0, 0.0, 1.0])
         pb = np.cross(za, axis)
         world = np.stack([A, B, Z], axis=2)  # columns
-        palm = np.stack([axis, pb, za], axis=1)  # rows: palm-frame images of A, B, Z
+        # columns axis, pb, za: R turns the palm's closing axis onto -A and pb onto -B (the pads
+        # swapped, a half turn about Z from _pair_variants' frame: the same grasp for a jaw
+        # symmetric about its approach axis)
+        palm = np.stack([axis, pb, za], axis=1)
         R = world @ palm
         T = np.tile(np.eye(4), (len(idx), 1, 1))
         T[:, :3, :3] = R
@@ -775,3 +762,10 @@ def plan_grasps(gripper: Gripper, obj: PreparedObject, cfg: PlannerConfig, rng: 
     """Plan ``num`` (default ``cfg.num_candidates``) grasps of ``gripper`` on prepared ``obj``."""
     planner = GraspPlanner(gripper, obj, cfg)
     return planner.plan(cfg.num_candidates if num is None else num, rng, progress)
+
+
+def _across(A: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+    """(k, m, 3) random unit vectors perpendicular to each of the unit axes A (m, 3)."""
+    r = rng.normal(size=(k, len(A), 3))
+    Z = r - np.einsum("kij,ij->ki", r, A)[..., None] * A
+    return Z / np.maximum(np.linalg.norm(Z, axis=2, keepdims=True), 1e-12)
