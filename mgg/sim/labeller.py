@@ -657,12 +657,11 @@ class Labeller:
         before the chunk's rows ``sm`` of slot s (row i): after its last still step, where the
         measure, linear between steps, reaches 1; None if it never was still."""
         sl = self.sl
-        still = np.flatnonzero(sm < 1.0)
-        if len(still):
-            j = still[-1]
-            if j == len(sm) - 1:
+        j, f = _last_still(sm)
+        if j >= 0:
+            if f < 0:
                 return None  # still at the slip itself: no earlier onset
-            return float(k_rel[i, j] + 1) + rules.crossing(sm[j], sm[j + 1])
+            return float(k_rel[i, j] + 1) + f
         if sl.onset[s] < 0:
             return None
         f = sl.onset_f[s] if sl.onset_f[s] >= 0 else rules.crossing(sl.still_measure[s], sm[0])
@@ -671,11 +670,9 @@ class Labeller:
     def _carry_onset(self, i: int, s: int, k_rel: np.ndarray, sm: np.ndarray) -> None:
         """Keep slot s's last still step (and where the motion after it began) for the next chunk."""
         sl = self.sl
-        still = np.flatnonzero(sm < 1.0)
-        if len(still):
-            j = still[-1]
-            sl.onset[s] = k_rel[i, j]
-            sl.onset_f[s] = rules.crossing(sm[j], sm[j + 1]) if j < len(sm) - 1 else -1.0
+        j, f = _last_still(sm)
+        if j >= 0:
+            sl.onset[s], sl.onset_f[s] = k_rel[i, j], f
         elif sl.onset[s] >= 0 and sl.onset_f[s] < 0:
             sl.onset_f[s] = rules.crossing(sl.still_measure[s], sm[0])
         sl.still_measure[s] = sm[-1]
@@ -729,6 +726,17 @@ def _links_moved(scene: Scene) -> np.ndarray:
                 b = int(m.body_parentid[b])
             out[a, li] = b == root
     return out
+
+
+def _last_still(sm: np.ndarray) -> tuple[int, float]:
+    """The last row of ``sm`` (K,) at which the object is still (< 1), -1 if none, and where
+    between it and the next row the measure, linear between them, reaches 1 (-1.0 if it is the
+    last row)."""
+    still = np.flatnonzero(sm < 1.0)
+    if not len(still):
+        return -1, -1.0
+    j = int(still[-1])
+    return j, (rules.crossing(sm[j], sm[j + 1]) if j < len(sm) - 1 else -1.0)
 
 
 def _rows(tr: Trace, mask: np.ndarray) -> Trace:
