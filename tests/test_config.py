@@ -25,6 +25,7 @@ def test_shipped_configs_load():
 @pytest.mark.parametrize("data, words", [
     ({"planner": {"chains": 0}}, ["planner.chains", "0", "allowed"]),
     ({"simulation": {"cone": "round"}}, ["simulation.cone", "'round'", "elliptic"]),
+    ({"simulation": {"pyramid_friction": "outer"}}, ["simulation.pyramid_friction", "'outer'", "circumscribed"]),
     ({"simulation": {"timestep": "fast"}}, ["simulation.timestep", "'fast'", "number"]),
     ({"simulation": {"impratio": 0.5}}, ["simulation.impratio", "0.5"]),
     ({"planner": {"stepz": 3}}, ["planner.stepz", "did you mean 'steps'"]),
