@@ -49,8 +49,8 @@ def simulate_grasp(scene: Scene, data: mujoco.MjData, palm_pose_in_object: np.nd
     r = lab.run(np.asarray(palm_pose_in_object, dtype=float)[None],
                 None if joints is None else np.asarray(joints, dtype=float)[None])
     be = getattr(lab, "be", None)
-    if be is not None and hasattr(be, "datas"):
-        mujoco.mj_copyData(data, scene.model, be.datas[0])
+    if be is not None and hasattr(be, "load_into"):
+        be.load_into(0, data)
     else:
         mujoco.mj_resetData(scene.model, data)
     return r.row(0)

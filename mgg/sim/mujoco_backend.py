@@ -1,10 +1,13 @@
-"""The MuJoCo CPU backend: one MjData per slot, chunks stepped by ``mujoco.rollout``.
+"""The MuJoCo CPU backend: chunks stepped by ``mujoco.rollout``, one MjData per thread.
 
 ``rollout`` applies each step's controls (actuator targets, the object weld's switch, the
 force on the object) and records every step's state and sensors in C, so the labeller reads
-every step without Python per step. Each chunk starts from the slot's own MjData (its state
-and its solver warm start), so chunks of any length give bit-identical physics to one long
-run. Slots are split over ``jobs`` threads; ``rollout`` releases the GIL.
+every step without Python per step. Each slot's whole simulation state (``mjSTATE_INTEGRATION``:
+the physics, the solver's warm start and the inputs) is kept in one array row between chunks
+and each chunk starts from it, so chunks of any length give bit-identical physics to one long
+run, and a batch of 64 grasps needs no 64 MjData (0.3-0.5 ms each to make in MuJoCo's Python
+bindings). Slots are split over ``jobs`` threads, each with its own MjData; ``rollout``
+releases the GIL.
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ class MujocoBackend(Backend):
         super().__init__(scene, slots, jobs)
         m = self.model = scene.model
         self._mj = mujoco
-        self.datas = [mujoco.MjData(m) for _ in range(self.slots)]
+        self._work = [mujoco.MjData(m) for _ in range(self.jobs)]  # one per thread
         self._rollouts = [_rollout.Rollout(nthread=0) for _ in range(self.jobs)]
         self._pool = ThreadPoolExecutor(self.jobs) if self.jobs > 1 else None
         st = mujoco.mjtState
@@ -46,6 +49,7 @@ class MujocoBackend(Backend):
         self._cspec = int(st.mjSTATE_CTRL | st.mjSTATE_XFRC_APPLIED | st.mjSTATE_EQ_ACTIVE
                           | st.mjSTATE_MOCAP_POS | st.mjSTATE_MOCAP_QUAT)
         self.nstate = mujoco.mj_stateSize(m, self._full)
+        self._states = np.zeros((self.slots, mujoco.mj_stateSize(m, self._whole)))  # per slot
         self._qpos0 = mujoco.mj_stateSize(m, int(st.mjSTATE_TIME))  # state = time, qpos, qvel, ...
         self._eq0 = np.asarray(m.eq_active0, dtype=float)
         # control vector layout (mjtState bit order): ctrl (nu), xfrc_applied (6 nbody),
@@ -62,17 +66,24 @@ class MujocoBackend(Backend):
     # -- one slot -----------------------------------------------------------------------
     def _roll(self, worker: int, slot: int, control: np.ndarray, state: np.ndarray,
               sens: np.ndarray) -> str:
-        mj, m, d = self._mj, self.model, self.datas[slot]
+        mj, m, d = self._mj, self.model, self._work[worker]
+        mj.mj_setState(m, d, self._states[slot], self._whole)
         s0 = np.empty((1, self.nstate))
         mj.mj_getState(m, d, s0[0], self._full)
         warm = d.qacc_warmstart.copy()[None]
+        for w in self._warn:
+            d.warning[w].number = 0
         self._rollouts[worker].rollout([m], [d], control.shape[1], self._cspec, s0, warm,
                                        control, state, sens, None)
+        mj.mj_getState(m, d, self._states[slot], self._whole)
         for w in self._warn:
             if d.warning[w].number > 0:
-                d.warning[w].number = 0
                 return _WARNINGS[self._warn.index(w)]
         return ""
+
+    def load_into(self, slot: int, data: Any) -> None:
+        """Put slot ``slot``'s whole simulation state into the MjData ``data`` (of this model)."""
+        self._mj.mj_setState(self.model, data, self._states[int(slot)], self._whole)
 
     def _map(self, fn, rows: np.ndarray) -> list:
         if self._pool is None or len(rows) < 2:
@@ -90,8 +101,8 @@ class MujocoBackend(Backend):
         mj, m, sc = self._mj, self.model, self.scene
         a = sc.object_qpos
         out = np.empty((len(slots), m.nsensordata))
+        d = self._work[0]
         for i, s in enumerate(slots):
-            d = self.datas[int(s)]
             mj.mj_resetData(m, d)
             d.qpos[:] = qpos[i]
             d.mocap_pos[sc.anchor_mocap] = qpos[i, a:a + 3]
@@ -100,6 +111,7 @@ class MujocoBackend(Backend):
             mj.mj_forward(m, d)
             out[i] = d.sensordata
             self._mocap[int(s)] = np.concatenate([d.mocap_pos.ravel(), d.mocap_quat.ravel()])
+            mj.mj_getState(m, d, self._states[int(s)], self._whole)
         return out
 
     def step(self, slots: np.ndarray, ctrl: np.ndarray, hold: np.ndarray,
@@ -125,18 +137,14 @@ class MujocoBackend(Backend):
                      sensordata=sens, warning=np.array(warnings, dtype=object), state=state)
 
     def snapshot(self, slots: np.ndarray) -> Any:
-        mj, m = self._mj, self.model
-        out = np.empty((len(slots), mj.mj_stateSize(m, self._whole)))
-        for i, s in enumerate(slots):
-            mj.mj_getState(m, self.datas[int(s)], out[i], self._whole)
-        return out
+        return self._states[np.asarray(slots, dtype=int)].copy()
 
     def snapshot_at(self, slot: int, trace: Trace, row: int, k: int) -> Any:
         mj, m = self._mj, self.model
         if self._scratch is None:
             self._scratch = mj.MjData(m)
         d = self._scratch
-        mj.mj_copyData(d, m, self.datas[int(slot)])  # the slot's inputs (targets, weld, anchor)
+        mj.mj_setState(m, d, self._states[int(slot)], self._whole)  # the slot's inputs (targets, weld, anchor)
         mj.mj_setState(m, d, trace.state[row, k], self._full)
         d.qacc_warmstart[:] = 0.0  # the solver's start is not the state's: the same for any chunk
         out = np.empty((1, mj.mj_stateSize(m, self._whole)))
@@ -144,10 +152,7 @@ class MujocoBackend(Backend):
         return out
 
     def restore(self, slots: np.ndarray, snapshot: Any) -> None:
-        mj, m = self._mj, self.model
-        for i, s in enumerate(slots):
-            d = self.datas[int(s)]
-            mj.mj_setState(m, d, snapshot[i], self._whole)
+        self._states[np.asarray(slots, dtype=int)] = snapshot
 
     def close(self) -> None:
         if self._pool is not None:
