@@ -287,8 +287,8 @@ class SimulationConfig:
     check_every: int = 50  # steps per chunk between the harness's looks (bookkeeping only:
     #                       every rule reads every step, so labels do not depend on it; shorter
     #                       chunks waste fewer steps after a verdict, and cost more Python per step)
-    batch: int = 64  # grasps simulated at once (one MjData each; 2-3 MB each for a hand on a
-    #                  mesh object): more share the per-chunk bookkeeping, labels do not change
+    batch: int = 64  # grasps simulated at once (the CPU backend keeps each one's state in an
+    #                  array row): more share the per-chunk bookkeeping, labels do not change
     threads: int = 1  # simulation threads per task (0 = every core); worker processes are
     #                   executor.jobs (--jobs), threads within each are this (--threads)
     max_speed: float = 50.0  # [m/s] faster than this is unstable
