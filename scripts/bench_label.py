@@ -13,6 +13,9 @@ cube_5cm,mug --num 220 --seed 1 --out /tmp/cands``), for each pair:
 - **main** (``--compare-with DIR``, a checkout of an earlier mgg): that code's labeller on the
   same candidates, run in a subprocess, for the before/after ratio.
 
+It ends with each pair's figures against the targets: harness / replay at most 1.10, and (with
+``--compare-with``) at least 3x the earlier labeller's grasps per CPU-second, disturbance off.
+
     python scripts/bench_label.py /tmp/cands/generate --pairs franka/cube_5cm,franka/mug \\
         --compare-with /tmp/main0
 """
@@ -28,6 +31,10 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+#: the labeller's bookkeeping over MuJoCo's own stepping of the same schedule, and the speed-up
+#: over an earlier labeller (``--compare-with``) with the disturbance test off
+HARNESS_TARGET, SPEEDUP_TARGET = 1.10, 3.0
 
 
 def candidates(root: Path, pair: str, n: int):
@@ -188,6 +195,7 @@ def main() -> None:
     print("CPU seconds (process time, one thread); grasps/CPU-s; harness / replay of the same schedule")
     print(f"{'pair':18s} {'disturb':7s} {'n':>4s} {'held':>5s} {'grasps/cpu-s':>12s} {'us/step':>8s} "
           f"{'harness/replay':>14s} {'main g/cpu-s':>12s} {'new/main':>8s} {'extra cpu-s per held':>20s}")
+    verdicts = []
     for p in pairs:
         rows = harness(args.generate_dir, p, args.n, args.repeat, args.backend)
         base = rows[0]
@@ -195,6 +203,14 @@ def main() -> None:
             o = old.get(p)
             old_rate = o["n"] / o["cpu"] if o else float("nan")
             rate = r["n"] / r["cpu"]
+            ratio = r["cpu"] / r["replay"]
+            on = "on" if r["disturbance"] else "off"
+            verdicts.append(f"{p} disturbance {on}: harness / replay {ratio:.3f} "
+                            f"{'<=' if ratio <= HARNESS_TARGET else '>'} {HARNESS_TARGET:.2f}")
+            if o and not r["disturbance"]:
+                x = rate / old_rate
+                verdicts.append(f"{p}: {x:.2f}x the compared labeller's grasps per CPU-second "
+                                f"{'>=' if x >= SPEEDUP_TARGET else '<'} {SPEEDUP_TARGET:.1f}")
             extra = ((r["cpu"] - base["cpu"]) / max(1, r["held_n"])) if r["disturbance"] else float("nan")
             print(f"{p:18s} {str(r['disturbance']):7s} {r['n']:4d} {r['held']:5.0%} {rate:12.1f} "
                   f"{r['cpu'] / r['steps'] * 1e6:8.1f} {r['cpu'] / r['replay']:14.3f} "
@@ -202,6 +218,9 @@ def main() -> None:
             if o and not r["disturbance"]:
                 print(f"{'':18s} main: {o['n']} grasps, {o['steps']} steps, held {o['held']:.0%}, "
                       f"{o['cpu']:.2f} cpu-s; new: {r['steps']} steps, {r['cpu']:.2f} cpu-s")
+    print("targets:")
+    for v in verdicts:
+        print("  " + v)
 
 
 if __name__ == "__main__":
