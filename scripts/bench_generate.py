@@ -22,6 +22,11 @@ install without the ``fast`` extra runs); the header says which kernels ``now`` 
 is the plan's CPU time, so ``-n 8000`` measures the per-pair budget (minutes a pair: run it
 by hand, never in CI).
 
+It ends with each pair's figures against the targets that apply to it: candidates per CPU-second
+(Barrett on the mug 120, Franka, Shadow and Allegro on the mug 60), with ``-n 8000`` the CPU
+seconds of the 8,000 (150 for those four hands on the mug and the cube, 300 for every other
+pair) and the Barrett's median energy after closing (18 on the mug, 14 on the cube).
+
     python scripts/bench_generate.py                                  # 4 hands x mug, cube
     python scripts/bench_generate.py --grippers franka --objects mug -n 8000
     python scripts/bench_generate.py --baseline /tmp/planner0 --numpy
@@ -110,6 +115,36 @@ def run_worker(tree: Path | None, args, gripper: str, obj: str, numpy_only: bool
     return res
 
 
+#: the planner's targets: candidates per CPU-second (pairs), the CPU seconds of 8,000 candidates
+#: (the four hands on these objects; every other pair), the median energy after closing (pairs)
+RATE_TARGETS = {("barrett", "mug"): 120.0, ("franka", "mug"): 60.0, ("shadow", "mug"): 60.0,
+                ("allegro", "mug"): 60.0}
+BUDGET_N, FAST_HANDS, FAST_OBJECTS, FAST_BUDGET, BUDGET = 8000, ("barrett", "franka", "shadow", "allegro"), \
+    ("mug", "cube_5cm"), 150.0, 300.0
+ENERGY_TARGETS = {("barrett", "mug"): 18.0, ("barrett", "cube_5cm"): 14.0}
+
+
+def targets(r: dict, requested: int) -> list[str]:
+    """The figures of one pair (the current code's row) against the targets that apply to it."""
+    g, o = r["gripper"], r["object"]
+    out = []
+    if r["n"] < requested:
+        out.append(f"reached {r['n']} of {requested} candidates")
+    rate = r["n"] / r["cpu"]
+    if (g, o) in RATE_TARGETS:
+        t = RATE_TARGETS[g, o]
+        out.append(f"{rate:.1f} candidates per CPU-s {'>=' if rate >= t else '<'} {t:.0f}")
+    if requested >= BUDGET_N:
+        t = FAST_BUDGET if g in FAST_HANDS and o in FAST_OBJECTS else BUDGET
+        ok = r["n"] >= BUDGET_N and r["cpu"] <= t
+        out.append(f"{r['n']} candidates in {r['cpu']:.0f} CPU-s: {'within' if ok else 'not within'} "
+                   f"{BUDGET_N} in {t:.0f}")
+    if (g, o) in ENERGY_TARGETS:
+        t, e = ENERGY_TARGETS[g, o], r["energy_q"][1]
+        out.append(f"energy p50 {e:.1f} {'<=' if e <= t else '>'} {t:.0f}")
+    return out
+
+
 HEADER = (f"{'object':<13} {'gripper':<9} {'code':<6} {'N':>5} {'cand/CPU-s':>10} {'setup':>6} "
           f"{'anneal':>6} {'close':>6} {'score':>6} {'dedup':>6} {'evals/cand':>10} "
           f"{'E p10':>6} {'E p50':>6} {'E p90':>6} {'eps>0':>6} {'CPU s':>6}")
@@ -146,6 +181,7 @@ def main() -> None:
         raise SystemExit(f"bench_generate: error: --baseline {args.baseline} holds no mgg package; "
                          "make one with `git worktree add /tmp/planner0 <commit>`")
     header = True
+    verdicts = []
     for obj in [o for o in args.objects.split(",") if o]:
         for g in [g for g in args.grippers.split(",") if g]:
             after = run_worker(None, args, g, obj)
@@ -166,6 +202,11 @@ def main() -> None:
                 if before is not None:
                     line += f"  x{(r['n'] / r['cpu']) / (before['n'] / before['cpu']):.2f}"
                 print(line, flush=True)
+            verdicts += [f"{obj} {g}: {v}" for v in targets(after, args.n)]
+    if verdicts:
+        print("targets:")
+        for v in verdicts:
+            print("  " + v)
 
 
 if __name__ == "__main__":
