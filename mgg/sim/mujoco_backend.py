@@ -50,6 +50,7 @@ class MujocoBackend(Backend):
                           | st.mjSTATE_MOCAP_POS | st.mjSTATE_MOCAP_QUAT)
         self.nstate = mujoco.mj_stateSize(m, self._full)
         self._states = np.zeros((self.slots, mujoco.mj_stateSize(m, self._whole)))  # per slot
+        self._pending = [""] * self.slots  # a warning raised at a slot's reset, not yet reported
         self._qpos0 = mujoco.mj_stateSize(m, int(st.mjSTATE_TIME))  # state = time, qpos, qvel, ...
         self._eq0 = np.asarray(m.eq_active0, dtype=float)
         # control vector layout (mjtState bit order): ctrl (nu), xfrc_applied (6 nbody),
@@ -71,15 +72,21 @@ class MujocoBackend(Backend):
         s0 = np.empty((1, self.nstate))
         mj.mj_getState(m, d, s0[0], self._full)
         warm = d.qacc_warmstart.copy()[None]
-        for w in self._warn:
-            d.warning[w].number = 0
         self._rollouts[worker].rollout([m], [d], control.shape[1], self._cspec, s0, warm,
                                        control, state, sens, None)
         mj.mj_getState(m, d, self._states[slot], self._whole)
-        for w in self._warn:
+        found, self._pending[slot] = self._pending[slot] or self._warning(d), ""
+        return found
+
+    def _warning(self, d: Any) -> str:
+        """The first of MuJoCo's warnings ``d`` raised since the last look ("" if none); its
+        counters are cleared (the MjData goes on to other slots)."""
+        found = ""
+        for w, name in zip(self._warn, _WARNINGS, strict=True):
             if d.warning[w].number > 0:
-                return _WARNINGS[self._warn.index(w)]
-        return ""
+                found = found or name
+                d.warning[w].number = 0
+        return found
 
     def load_into(self, slot: int, data: Any) -> None:
         """Put slot ``slot``'s whole simulation state into the MjData ``data`` (of this model)."""
@@ -108,7 +115,9 @@ class MujocoBackend(Backend):
             d.mocap_pos[sc.anchor_mocap] = qpos[i, a:a + 3]
             d.mocap_quat[sc.anchor_mocap] = qpos[i, a + 3:a + 7]
             d.eq_active[sc.hold_eq] = 1
+            self._warning(d)  # what an earlier slot left
             mj.mj_forward(m, d)
+            self._pending[int(s)] = self._warning(d)  # reported with the slot's first chunk
             out[i] = d.sensordata
             self._mocap[int(s)] = np.concatenate([d.mocap_pos.ravel(), d.mocap_quat.ravel()])
             mj.mj_getState(m, d, self._states[int(s)], self._whole)
