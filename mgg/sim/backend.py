@@ -7,9 +7,9 @@ it is given at every step and reports what happened at every step (:class:`Trace
 backend that steps thousands of worlds at once (MuJoCo Warp on a GPU) plugs in without
 touching the stages.
 
-Backends are chosen by name (``simulation.backend``): ``mujoco`` (MuJoCo's C library, each
-slot's state in an array row, chunks stepped by ``mujoco.rollout`` in threads, one MjData each) and ``warp`` (MuJoCo Warp,
-the optional ``warp`` extra).
+Backends are chosen by name (``simulation.backend``): ``mujoco`` (MuJoCo's C library: each
+slot's state in an array row, chunks stepped by ``mujoco.rollout`` in threads with one MjData
+per thread) and ``warp`` (MuJoCo Warp, the optional ``warp`` extra).
 """
 
 from __future__ import annotations

@@ -115,8 +115,7 @@ class MujocoBackend(Backend):
             d.mocap_pos[sc.anchor_mocap] = qpos[i, a:a + 3]
             d.mocap_quat[sc.anchor_mocap] = qpos[i, a + 3:a + 7]
             d.eq_active[sc.hold_eq] = 1
-            self._warning(d)  # what an earlier slot left
-            mj.mj_forward(m, d)
+            mj.mj_forward(m, d)  # mj_resetData cleared what an earlier slot left
             self._pending[int(s)] = self._warning(d)  # reported with the slot's first chunk
             out[i] = d.sensordata
             self._mocap[int(s)] = np.concatenate([d.mocap_pos.ravel(), d.mocap_quat.ravel()])
