@@ -224,6 +224,16 @@ class RunLocked(MggError):
                          "choose another --out")
 
 
+class StopRequested(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM during a run, raised by mgg's signal handler.
+
+    A subclass, not ``KeyboardInterrupt`` itself: CPython ends a ``python -m`` process by SIGINT,
+    whatever its exit status, once a bare ``KeyboardInterrupt`` has passed through code run from a
+    string (``exec``, as dataclasses and lazy imports do), even one caught later; it counts the
+    bare type only. Every ``except KeyboardInterrupt`` still catches this one.
+    """
+
+
 class RunInterrupted(MggError):
     """The run stopped on Ctrl-C or SIGTERM; run the same command again to resume."""
 

@@ -357,6 +357,28 @@ def test_ctrl_c_stops_cleanly_with_a_resume_line(tiny_config, tmp_path):
     assert json.loads((out / "manifest.json").read_text())["status"] == "interrupted"
 
 
+
+STOPPER = """
+import os, signal, sys
+from mgg.cli.running import _stop_on_signals
+try:
+    with _stop_on_signals():
+        exec("os.kill(os.getpid(), signal.SIGINT)\\nfor _ in range(10 ** 6): pass")
+except KeyboardInterrupt:
+    sys.exit(130)
+sys.exit(1)
+"""
+
+
+def test_a_stop_inside_exec_code_still_exits_130(tmp_path):
+    # CPython ends a `python -m` process by SIGINT, whatever status it exits with, once a bare
+    # KeyboardInterrupt has left code run from a string (dataclasses and lazy imports run such
+    # code), even if it is caught later: a Ctrl-C that lands there must still exit 130
+    (tmp_path / "stopper.py").write_text(STOPPER)
+    proc = subprocess.run([sys.executable, "-m", "stopper"], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 130, (proc.returncode, proc.stderr)
+
 @pytest.fixture
 def small_disk(tmp_path):
     """A 160 kB tmpfs (needs root and mount rights; skipped otherwise), unmounted afterwards."""

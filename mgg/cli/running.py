@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 
 import click
 
-from mgg.errors import ShardError
+from mgg.errors import ShardError, StopRequested
 
 log = logging.getLogger(__name__)
 
@@ -84,7 +84,7 @@ def _console_level(level: int) -> Iterator[None]:
 
 
 def _stop(signum, frame):  # Ctrl-C, or SIGTERM as SLURM and cloud schedulers send first
-    raise KeyboardInterrupt
+    raise StopRequested
 
 
 @contextlib.contextmanager
