@@ -75,6 +75,15 @@ def parse_sets(items: list[str]) -> dict:
     return out
 
 
+def print_by_quality(flips: np.ndarray, epsilon: np.ndarray, energy: np.ndarray) -> None:
+    """One line: the flips among force-closure grasps and the others, and per energy quartile."""
+    fc = epsilon > 0
+    parts = [f"eps>0 {flips[fc].sum()}/{fc.sum()}", f"eps=0 {flips[~fc].sum()}/{(~fc).sum()}"]
+    quartile = np.searchsorted(np.quantile(energy, [0.25, 0.5, 0.75]), energy, side="left")
+    counts = [f"{flips[quartile == q].sum()}/{(quartile == q).sum()}" for q in range(4)]
+    print(f"    flips by quality: {', '.join(parts)}; by energy quartile {' '.join(counts)}")
+
+
 def shards(root: Path, grippers: list[str], objects: list[str]):
     for g in grippers:
         for o in objects:
@@ -97,6 +106,9 @@ def main() -> None:
                          "e.g. --set noslip_iterations=4; repeatable")
     ap.add_argument("--flips", action="store_true",
                     help="print the fall times of the grasps whose held / not-held verdict flips")
+    ap.add_argument("--by-quality", action="store_true",
+                    help="also count each variant's flips by the planner's quality: force closure "
+                         "(epsilon > 0) or not, and energy quartile (lowest first)")
     args = ap.parse_args()
     cfg = Config()
     if args.set:
@@ -123,6 +135,9 @@ def main() -> None:
             print(f"{g + '/' + o:18s} {v:12s} {n:4d} {np.mean(ref == 'held'):8.1%} "
                   f"{np.mean(st == 'held'):8.1%} {held_agree / n:14.1%} {same / n:12.1%} "
                   f"{c_ref:8.1f} {c_v:8.1f}", flush=True)
+            if args.by_quality:
+                print_by_quality((ref == "held") != (st == "held"), d.grasps["epsilon"][:n],
+                                 d.grasps["energy"][:n])
             if args.flips:
                 for i in np.flatnonzero((ref == "held") != (st == "held")):
                     print(f"    flip row {i}: reference {ref[i]} {ft_ref[i]:.3f} s, "
