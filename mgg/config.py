@@ -319,7 +319,7 @@ class SimulationConfig:
     #                         (0 = always simulate the full test_time)
     rest_speed: float = 0.002  # [m/s, rad/s] an object slower than this is at rest
     rest_joint_speed: float = 0.002  # [m/s or rad/s] ... while every gripper joint is slower than this
-    steady_time: float = 0.2  # [s] a held object that has stayed this long within the steady
+    steady_time: float = 0.1  # [s] a held object that has stayed this long within the steady
     #   bands, and whose drift over that time would not carry it to a slip (or, once slipped, a
     #   fall) by the end of the test, is held: its test stops early (0 = off). It ends the test
     #   of objects that swing or creep too little to matter, where rest_speed never would
