@@ -43,6 +43,7 @@ VARIANTS = {
     "check_10": {"check_every": 10},
     "check_50": {"check_every": 50},
     "noslip_0": {"noslip_iterations": 0},
+    "noslip_5": {"noslip_iterations": 5},
     "dt_4ms": {"timestep": 0.004, "settle_time": 0.02},
     "no_multiccd": {"multiccd": False},
     "iter_30": {"iterations": 30},
