@@ -119,8 +119,9 @@ def run_worker(tree: Path | None, args, gripper: str, obj: str, numpy_only: bool
 #: (the four hands on these objects; every other pair), the median energy after closing (pairs)
 RATE_TARGETS = {("barrett", "mug"): 120.0, ("franka", "mug"): 60.0, ("shadow", "mug"): 60.0,
                 ("allegro", "mug"): 60.0}
-BUDGET_N, FAST_HANDS, FAST_OBJECTS, FAST_BUDGET, BUDGET = 8000, ("barrett", "franka", "shadow", "allegro"), \
-    ("mug", "cube_5cm"), 150.0, 300.0
+BUDGET_N = 8000
+FAST_HANDS, FAST_OBJECTS = ("barrett", "franka", "shadow", "allegro"), ("mug", "cube_5cm")
+FAST_BUDGET, BUDGET = 150.0, 300.0
 ENERGY_TARGETS = {("barrett", "mug"): 18.0, ("barrett", "cube_5cm"): 14.0}
 
 

@@ -127,7 +127,8 @@ def main() -> None:
         for v in variants:
             vcfg = dataclasses.replace(cfg, simulation=dataclasses.replace(cfg.simulation, **VARIANTS[v]))
             st, ft_v, c_v = label(gripper, o, poses, joints, vcfg, args.jobs)
-            held_agree = int(np.sum((ref == "held") == (st == "held")))
+            flips = (ref == "held") != (st == "held")
+            held_agree = n - int(flips.sum())
             same = int(np.sum(ref == st))
             t = total[v]
             t[0] += n
@@ -137,10 +138,9 @@ def main() -> None:
                   f"{np.mean(st == 'held'):8.1%} {held_agree / n:14.1%} {same / n:12.1%} "
                   f"{c_ref:8.1f} {c_v:8.1f}", flush=True)
             if args.by_quality:
-                print_by_quality((ref == "held") != (st == "held"), d.grasps["epsilon"][:n],
-                                 d.grasps["energy"][:n])
+                print_by_quality(flips, d.grasps["epsilon"][:n], d.grasps["energy"][:n])
             if args.flips:
-                for i in np.flatnonzero((ref == "held") != (st == "held")):
+                for i in np.flatnonzero(flips):
                     print(f"    flip row {i}: reference {ref[i]} {ft_ref[i]:.3f} s, "
                           f"{v} {st[i]} {ft_v[i]:.3f} s")
         if args.densities:

@@ -357,7 +357,6 @@ def test_ctrl_c_stops_cleanly_with_a_resume_line(tiny_config, tmp_path):
     assert json.loads((out / "manifest.json").read_text())["status"] == "interrupted"
 
 
-
 STOPPER = """
 import os, signal, sys
 from mgg.cli.running import _stop_on_signals
@@ -378,6 +377,7 @@ def test_a_stop_inside_exec_code_still_exits_130(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "stopper"], cwd=tmp_path, capture_output=True,
                           text=True, timeout=60)
     assert proc.returncode == 130, (proc.returncode, proc.stderr)
+
 
 @pytest.fixture
 def small_disk(tmp_path):
