@@ -85,6 +85,17 @@ def print_by_quality(flips: np.ndarray, epsilon: np.ndarray, energy: np.ndarray)
     print(f"    flips by quality: {', '.join(parts)}; by energy quartile {' '.join(counts)}")
 
 
+def check_inputs(args: argparse.Namespace, variants: list[str]) -> None:
+    """One line and exit 1 for an unknown variant or a folder without the pairs' shards."""
+    unknown = [v for v in variants if v not in VARIANTS]
+    if unknown:
+        raise SystemExit(f"label_study: unknown variant {unknown[0]!r}; known: {', '.join(VARIANTS)}")
+    pairs = [(g, o) for g in args.grippers.split(",") for o in args.objects.split(",")]
+    if not any((args.generate_dir / g / f"{o}.h5").is_file() for g, o in pairs):
+        raise SystemExit(f"label_study: no generate shards for {args.grippers} x {args.objects} under "
+                         f"{args.generate_dir} (give a run's generate/ folder)")
+
+
 def shards(root: Path, grippers: list[str], objects: list[str]):
     for g in grippers:
         for o in objects:
@@ -115,6 +126,7 @@ def main() -> None:
     if args.set:
         cfg = dataclasses.replace(cfg, simulation=dataclasses.replace(cfg.simulation, **parse_sets(args.set)))
     variants = [v for v in args.variants.split(",") if v]
+    check_inputs(args, variants)
     total = {v: [0, 0, 0] for v in variants}  # grasps, held agree, status agree
     print(f"{'pair':18s} {'variant':12s} {'n':>4s} {'held ref':>8s} {'held var':>8s} "
           f"{'held/not agree':>14s} {'status agree':>12s} {'cpu ref':>8s} {'cpu var':>8s}")
