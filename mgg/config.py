@@ -297,8 +297,13 @@ class SimulationConfig:
     #                                  (a contact lost for a step or two is a flicker)
     settle_time: float = 0.02  # [s] object still held this long after the contact threshold,
     #   so the grip builds; every reaction to a sensed event comes this late (>= 1 step)
-    balance_time: float = 0.0  # [s] after the weld lets go, the object floats weightless this long
-    #   (the fingers balance it) before gravity acts
+    balance_time: float = 0.0  # [s] after the weld lets go, the object floats weightless this
+    #   long (the fingers balance it) before gravity acts
+    float_inertia: float = 1.0  # [x] while the object floats weightless (the balance, or fingers
+    #   blocked while closing) it answers forces as if this many times as heavy (MuJoCo: a
+    #   zero-stiffness weld of impedance 1 - 1 / float_inertia), so the fingers centre a light
+    #   object instead of throwing it; 1: as itself (balance_time 0.05 with float_inertia 5 is
+    #   measured in the README: the candidate for the next default)
     free_when_blocked: bool = True  # fingers stopped by the held object short of the contact
     #   threshold (a mirrored gripper off-centre): let the object float, weightless, until it is reached
     contact_mass: float = 0.0  # [kg] > 0: object contacts as stiff in force terms as this mass's
@@ -344,6 +349,7 @@ class SimulationConfig:
         _check_range(s, "contact_loss_time", self.contact_loss_time, 0, 1)
         _check_range(s, "iterations", self.iterations, 1, 10000)
         _check_range(s, "balance_time", self.balance_time, 0, 1)
+        _check_range(s, "float_inertia", self.float_inertia, 1, 1000)
         _check_range(s, "batch", self.batch, 1, 1_000_000)
         _check_range(s, "threads", self.threads, 0, 1024)
         _check_range(s, "max_penetration", self.max_penetration, 0, 1)

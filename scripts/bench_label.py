@@ -111,11 +111,15 @@ def replay(scene, poses, joints, lab, dist) -> tuple[float, int]:
             mujoco.mj_step(m, d, ev["float"])
             t = ev["float"]
             d.eq_active[scene.hold_eq] = 0
+            if scene.float_eq >= 0:
+                d.eq_active[scene.float_eq] = 1
             d.xfrc_applied[scene.object_body, :3] = lift
         if ev["release"] >= 0:
             mujoco.mj_step(m, d, ev["release"] - t)
             t = ev["release"]
             d.eq_active[scene.hold_eq] = 0
+            if scene.float_eq >= 0:
+                d.eq_active[scene.float_eq] = 0
             d.xfrc_applied[scene.object_body, :3] = 0.0
         mujoco.mj_step(m, d, ev["falloff_steps"] - t)
         steps += ev["falloff_steps"]

@@ -360,3 +360,33 @@ def test_config_strings_become_enums():
     assert m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC and m.opt.impratio == 10.0
     assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     assert not m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_MULTICCD
+
+
+@pytest.mark.parametrize("inertia", [1.0, 10.0])
+def test_a_floating_object_answers_forces_as_if_float_inertia_times_as_heavy(franka, inertia):
+    """Weightless and away from the fingers, a force F moves the object F t^2 / (2 k m) in t
+    (k = float_inertia), along F only."""
+    from mgg.sim.backend import WELD_EASE
+    from mgg.sim.mujoco_backend import MujocoBackend
+
+    obj = box(1000.0)
+    scene = build_scene(franka, obj, SimulationConfig(float_inertia=inertia))
+    assert (scene.float_eq >= 0) == (inertia > 1)
+    m = scene.model
+    mass = float(m.body_mass[scene.object_body])
+    start = scene.object_start_pose(np.array([0.0, 0.0, -0.5, 1.0, 0.0, 0.0, 0.0]))  # 0.5 m out
+    qpos = np.array(m.qpos0)
+    qpos[scene.object_qpos:scene.object_qpos + 7] = start
+    be = MujocoBackend(scene, slots=1)
+    be.reset(np.array([0]), qpos[None])
+    k, f = 100, 1.0  # steps, newtons along world x
+    force = np.zeros((1, k, 3))
+    force[:, :] = -mass * np.asarray(m.opt.gravity) + np.array([f, 0.0, 0.0])
+    hold = np.full((1, k), WELD_EASE)
+    tr = be.step(np.array([0]), np.zeros((1, k, m.nu)), hold, force)
+    t = k * float(m.opt.timestep)
+    a = scene.object_qpos
+    moved = tr.qpos[0, -1, a:a + 3] - start[:3]
+    expected = f * t * t / (2 * inertia * mass)
+    assert moved[0] == pytest.approx(expected, rel=0.03)
+    assert abs(moved[1]) < 0.01 * expected and abs(moved[2]) < 0.01 * expected

@@ -279,6 +279,8 @@ def test_balance_time_floats_the_object_before_gravity(franka):
     assert r0.status[0] == r.status[0] == "held"
     # gravity starts 50 steps (0.1 s) later; the grip was reached at the same step
     assert lab.schedule[0]["release"] == ref.schedule[0]["release"] + 50
+    assert lab.schedule[0]["float"] == lab.schedule[0]["release"] - 50  # from the weld's release
+    assert ref.schedule[0]["float"] == -1
     np.testing.assert_array_equal(r.contact_joints, r0.contact_joints)
 
 

@@ -31,6 +31,8 @@ BACKENDS = {"mujoco": "mgg.sim.mujoco_backend:MujocoBackend",
             "warp": "mgg.sim.warp_backend:WarpBackend"}
 #: the pip extra that brings each backend's packages
 EXTRAS = {"warp": "warp"}
+#: the object's constraint per step (``hold``): none, the hold weld, the float constraint
+WELD_OFF, WELD_HOLD, WELD_EASE = 0, 1, 2
 
 
 @dataclass
@@ -53,7 +55,9 @@ class Backend(ABC):
     """Steps ``slots`` worlds of one compiled scene, a chunk of steps at a time.
 
     Controls of a chunk, per world and step: ``ctrl`` (n, K, nu) actuator targets;
-    ``hold`` (n, K) bool, the scene's object weld active (the object held at its anchor);
+    ``hold`` (n, K) int: ``WELD_HOLD`` the scene's object weld active (the object held at its
+    anchor), ``WELD_EASE`` its float constraint active (the object answers forces as if
+    ``simulation.float_inertia`` times as heavy), ``WELD_OFF`` neither;
     ``force`` (n, K, 3) [N] world-frame force on the object's centre of mass. Every other
     equality of the model stays active.
     """

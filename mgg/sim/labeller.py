@@ -12,17 +12,20 @@ paper) a disturbance test:
    has not reached it after ``contact_timeout`` is ``no_contact`` (nothing touched) or
    ``partial_contact`` (fewer links than the threshold touched). Fingers that stop short of
    the threshold because the held object blocks them (a mirrored pair off-centre) stalled for
-   ``settle_time`` let the object float, weightless, so that the closing can finish. A
+   ``settle_time`` let the object float (below), so that the closing can finish. A
    gripper whose spec has a ``[contact] squeeze`` labels grasps given with their joints (the
    planner's, closed on the object) pressing on from them with a bounded force: each
    actuator's target lies no further beyond its start than where its servo pushes with that
    share of its force limit (``scene.squeeze_reach``), so no finger overpowers the others and
    throws the object out of the grasp.
 2. **settle**: the object stays held ``settle_time`` after the threshold (the grip builds),
-   then the weld lets go: gravity acts. Every reaction to something sensed comes this late,
+   then the weld lets go and the object floats for ``balance_time`` before gravity acts.
+   Floating, it is weightless and answers forces as if ``float_inertia`` times as heavy (the
+   scene's float constraint), so the finger force the weld carried centres a light object
+   instead of throwing it. Every reaction to something sensed comes ``settle_time`` late,
    which is also what makes it exact: the chunk of steps in which a reaction is sensed never
    reaches the step where it acts (chunks are at most ``settle_time`` long while any grasp
-   closes).
+   closes or floats).
 3. **test**: every step, the object has fallen when it is ``fall_distance`` from its pose at
    release, or has touched the gripper at no step for ``contact_loss_time`` (the fall time is
    that of the first step without contact); it slipped at the first step it moved
@@ -67,7 +70,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from mgg.sim import rules
-from mgg.sim.backend import make_backend
+from mgg.sim.backend import WELD_EASE, WELD_HOLD, WELD_OFF, make_backend
 from mgg.sim.controller import MODES, Mode, closing_ctrl, initial_joints, joint_ids
 from mgg.sim.results import LabelResults
 from mgg.sim.scene import T_PALM_IN_WORLD
@@ -323,10 +326,10 @@ class Labeller:
         sl = self.sl
         rel = sl.release[act][:, None]
         free = np.minimum(sl.unweld[act], sl.float_at[act])[:, None]
-        hold = steps < free
+        floating = (steps >= free) & (steps < rel)
+        hold = np.where(steps < free, WELD_HOLD, np.where(floating, WELD_EASE, WELD_OFF))
         ctrl = self._targets(act, steps)
         force = np.zeros(steps.shape + (3,))
-        floating = (steps >= free) & (steps < rel)
         force[floating] = self.lift
         d = sl.direction[act]
         if self.dist is not None and np.any(d >= 0):
@@ -679,8 +682,9 @@ class Labeller:
 
     def _note(self, s: int, **extra: Any) -> None:
         sl = self.sl
+        free = min(sl.float_at[s], sl.unweld[s])  # the object floats from here to the release
         self.schedule[int(sl.grasp[s])] = {
-            "float": int(min(sl.float_at[s], sl.release[s])) if sl.float_at[s] < INF else -1,
+            "float": int(free) if 0 <= free < min(sl.release[s], INF) else -1,
             "release": int(sl.release[s]) if 0 <= sl.release[s] < INF else -1,
             "falloff_steps": int(sl.step[s]), **extra}
 

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from mgg.sim.backend import Backend, Trace
+from mgg.sim.backend import WELD_EASE, WELD_HOLD, Backend, Trace
 
 if TYPE_CHECKING:  # pragma: no cover
     from mgg.sim.scene import Scene
@@ -129,7 +129,9 @@ class MujocoBackend(Backend):
         control = np.zeros((n, k, self._nc))
         control[:, :, :m.nu] = ctrl
         control[:, :, self._eq:self._mpos] = self._eq0
-        control[:, :, self._eq + self.scene.hold_eq] = hold
+        control[:, :, self._eq + self.scene.hold_eq] = hold == WELD_HOLD
+        if self.scene.float_eq >= 0:
+            control[:, :, self._eq + self.scene.float_eq] = hold == WELD_EASE
         control[:, :, self._mpos:] = self._mocap[np.asarray(slots)][:, None, :]
         control[:, :, self._xfrc:self._xfrc + 3] = force
         state = np.empty((n, k, self.nstate))

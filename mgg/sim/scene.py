@@ -15,7 +15,9 @@ Layout of the world (fixed for every pair, so a grasp only sets state, never rec
   While the fingers close the weld is active and the anchor sits at the object's start
   pose: the object is held still (gravity is balanced by the weld, contact pushes barely
   move it). Releasing is ``data.eq_active[hold] = 0``: state of one MjData, so many
-  threads can share one model.
+  threads can share one model. ``object_float`` (with ``simulation.float_inertia`` > 1), a
+  second weld of zero stiffness, is active while the object floats weightless: it makes
+  the object answer forces as if ``float_inertia`` times as heavy.
 
 The MuJoCo options come from :class:`mgg.config.SimulationConfig`; the strings of that
 config become MuJoCo enums only in :func:`apply_options`.
@@ -42,6 +44,7 @@ log = logging.getLogger(__name__)
 OBJECT_BODY = "object"
 ANCHOR_BODY = "object_anchor"
 HOLD_WELD = "object_hold"
+FLOAT_WELD = "object_float"
 PALM_SITE = "palm"
 SENSOR_PREFIX = "mgg_contact_"
 
@@ -176,6 +179,7 @@ class Scene:
     object_dof: int  # qvel address of the object's free joint (6 values)
     anchor_mocap: int
     hold_eq: int
+    float_eq: int  # the float constraint's equality, -1 if none (float_inertia 1)
     joint_qpos: np.ndarray  # (J,) int
     joint_dof: np.ndarray  # (J,) int
     act_joint: np.ndarray  # (A,) int, index into joint_names
@@ -327,6 +331,20 @@ def _add_object_and_hold(spec: Any, obj: Any, sim: SimulationConfig, mu: float) 
     weld.data = data
     weld.solref = constraint_solref(sim)
     weld.solimp = _HOLD_SOLIMP
+    if sim.float_inertia > 1:
+        # a weld of zero stiffness and damping asks for zero acceleration; its impedance d
+        # grants (1 - d) of the acceleration the other forces would give: the object answers
+        # them as if 1 / (1 - d) times as heavy (its weight is balanced apart)
+        ease = spec.add_equality(name=FLOAT_WELD)
+        ease.type = mujoco.mjtEq.mjEQ_WELD
+        ease.objtype = mujoco.mjtObj.mjOBJ_BODY
+        ease.name1 = OBJECT_BODY
+        ease.name2 = ANCHOR_BODY
+        ease.data = data
+        ease.active = False
+        ease.solref = [-1e-9, 0.0]  # direct form (-stiffness, -damping): a_ref = 0
+        d = min(1.0 - 1.0 / float(sim.float_inertia), _MAX_IMPEDANCE)
+        ease.solimp = [d, d, 0.001, 0.5, 2.0]
 
 
 def _joint_indices(model: Any, gripper: Any) -> tuple[list[int], list[int]]:
@@ -468,6 +486,7 @@ def build_scene(gripper: Any, obj: Any, sim: SimulationConfig | None = None,
         object_qpos=int(model.jnt_qposadr[fj]), object_dof=obj_dof,
         anchor_mocap=int(model.body_mocapid[anchor_id]),
         hold_eq=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, HOLD_WELD),
+        float_eq=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, FLOAT_WELD),
         joint_qpos=np.array([model.jnt_qposadr[j] for j in jid], dtype=np.int64),
         joint_dof=np.array([model.jnt_dofadr[j] for j in jid], dtype=np.int64),
         act_joint=np.array(act_joint, dtype=np.int64), geom_link=geom_link,

@@ -72,7 +72,7 @@ import mujoco_warp as mjw
 import numpy as np
 import warp as wp
 
-from mgg.sim.backend import Backend, Trace
+from mgg.sim.backend import WELD_EASE, WELD_HOLD, Backend, Trace
 
 if TYPE_CHECKING:  # pragma: no cover
     from mgg.sim.scene import Scene
@@ -223,7 +223,10 @@ class WarpBackend(Backend):
         self._ctrl[slots] = ctrl[:, -1]
         eq = np.broadcast_to(self._eq0, (self.slots, k, m.neq)).copy()
         eq[:, :, sc.hold_eq] = True
-        eq[slots, :, sc.hold_eq] = hold
+        eq[slots, :, sc.hold_eq] = hold == WELD_HOLD
+        if sc.float_eq >= 0:
+            eq[:, :, sc.float_eq] = False
+            eq[slots, :, sc.float_eq] = hold == WELD_EASE
         xfrc = np.zeros((self.slots, k, m.nbody, 6), dtype=np.float32)
         # (force, torque) as in MuJoCo: MuJoCo Warp's get_data_into copies it unchanged
         xfrc[slots, :, sc.object_body, :3] = force
