@@ -297,13 +297,12 @@ class SimulationConfig:
     #                                  (a contact lost for a step or two is a flicker)
     settle_time: float = 0.02  # [s] object still held this long after the contact threshold,
     #   so the grip builds; every reaction to a sensed event comes this late (>= 1 step)
-    balance_time: float = 0.0  # [s] after the weld lets go, the object floats weightless this
-    #   long (the fingers balance it) before gravity acts
-    float_inertia: float = 1.0  # [x] while the object floats weightless (the balance, or fingers
+    balance_time: float = 0.05  # [s] after the weld lets go, the object floats weightless this
+    #   long (the fingers balance it) before gravity acts (0: gravity at once, the paper's)
+    float_inertia: float = 5.0  # [x] while the object floats weightless (the balance, or fingers
     #   blocked while closing) it answers forces as if this many times as heavy (MuJoCo: a
     #   zero-stiffness weld of impedance 1 - 1 / float_inertia), so the fingers centre a light
-    #   object instead of throwing it; 1: as itself (balance_time 0.05 with float_inertia 5 is
-    #   measured in the README: the candidate for the next default)
+    #   object instead of throwing it; 1: as itself (measured in the README)
     free_when_blocked: bool = True  # fingers stopped by the held object short of the contact
     #   threshold (a mirrored gripper off-centre): let the object float, weightless, until it is reached
     contact_mass: float = 0.0  # [kg] > 0: object contacts as stiff in force terms as this mass's

@@ -137,8 +137,18 @@ def test_disturbance_along_the_pads_is_friction_times_squeeze(franka, density):
                                atol=max(0.1 * 2 * weight, 0.5))
 
 
+def face_on(poses: np.ndarray) -> np.ndarray:
+    """The same pinches with the cube not turned about the approach axis: a cube turned by up
+    to 46 degrees re-seats between the pads while they close (turning 12-34 degrees and sliding
+    6-25 mm in the pinches of seed 5), and where it ends differs with friction and mass, so it
+    is another grasp at each setting; a face-on cube stays where it was pinched."""
+    p = poses.copy()
+    p[:, 3], p[:, 6] = 1.0, 0.0
+    return p
+
+
 def test_less_friction_and_more_weight_lower_robustness(franka):
-    poses = poses_around_centre(10, seed=5)
+    poses = face_on(poses_around_centre(10, seed=5))
     joints = np.tile(OPEN, (len(poses), 1))
     dist = DisturbanceConfig(rate=200.0, cap=60.0)
 
@@ -149,6 +159,8 @@ def test_less_friction_and_more_weight_lower_robustness(franka):
     base, slippery, heavy = run(100.0, 0.5), run(100.0, 0.2), run(20000.0, 0.5)
     held = base.status == "held"
     assert held.sum() >= 3
+    # the same pinch resists less with less friction: every one of them, below the cap
+    assert np.all(slippery.robustness[held] < np.minimum(base.robustness[held], dist.cap - 1e-9) + 1e-9)
     assert np.median(slippery.robustness[held]) < np.median(base.robustness[held])
     # a heavier object never holds better
     assert not np.any((heavy.status == "held") & ~held)
@@ -161,13 +173,15 @@ def test_less_friction_and_more_weight_lower_robustness(franka):
 def test_a_heavier_object_that_holds_resists_less(franka):
     # the force is taken where the slide began (disturbance.onset = "momentum"): a 2 cm slip
     # is seen later on a 2.5 kg cube than on a 12.5 g one, by when the ramp has grown more
-    poses = poses_around_centre(10, seed=5)
+    # (pushed toward the palm, against gravity, a heavier object resists more by its extra
+    # weight: these pinches' weakest direction is another one)
+    poses = face_on(poses_around_centre(10, seed=5))
     joints = np.tile(OPEN, (len(poses), 1))
     dist = DisturbanceConfig(rate=200.0, cap=60.0)
     light, heavy = (label_batch(build_scene(franka, box(rho)), poses, joints, disturbance=dist)
                     for rho in (100.0, 20000.0))
     both = (light.status == "held") & (heavy.status == "held")
-    assert both.any()
+    assert both.sum() >= 3
     assert np.all(heavy.robustness[both] <= light.robustness[both] + 1e-9)
 
 
@@ -273,7 +287,7 @@ def test_balance_time_floats_the_object_before_gravity(franka):
     from mgg.sim.labeller import Labeller
 
     sim = dataclasses.replace(SimulationConfig(), balance_time=0.1)
-    ref = Labeller(build_scene(franka, box()))
+    ref = Labeller(build_scene(franka, box(), dataclasses.replace(sim, balance_time=0.0)))
     lab = Labeller(build_scene(franka, box(), sim))
     r0, r = ref.run(CENTRED[None], OPEN[None]), lab.run(CENTRED[None], OPEN[None])
     assert r0.status[0] == r.status[0] == "held"

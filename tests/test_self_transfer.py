@@ -25,7 +25,10 @@ from mgg.config import Config
 #: The Barrett: 93 of 98 (0.949) on the planner's candidates since its local descent and
 #: auto-open (8bb10b0; cube 38 of 43, mug 55 of 55), 0.95 or more before: four of the five cube
 #: grasps that fail fall within 0.12 s of release from the open pose
-SHORT_OF_TARGET = {"allegro": 0.9, "shadow": 0.7, "human": 0.75, "barrett": 0.93}
+#: With the float after the weld's release (simulation.balance_time / float_inertia), the human
+#: hand 59 of 82 (0.72): 62 of 77 (0.81) without it in either stage, 58 of 77 (0.75) with it in
+#: the transfer only, 63 of 82 (0.77) in the label only (more held sources, fewer of them again)
+SHORT_OF_TARGET = {"allegro": 0.9, "shadow": 0.7, "human": 0.7, "barrett": 0.93}
 TARGET = 0.95
 
 

@@ -24,8 +24,8 @@ paper) a disturbance test:
    scene's float constraint), so the finger force the weld carried centres a light object
    instead of throwing it. Every reaction to something sensed comes ``settle_time`` late,
    which is also what makes it exact: the chunk of steps in which a reaction is sensed never
-   reaches the step where it acts (chunks are at most ``settle_time`` long while any grasp
-   closes or floats).
+   reaches the step where it acts (chunks are at most ``settle_time`` long while a grasp
+   closes; the weld's release and gravity then come at scheduled steps).
 3. **test**: every step, the object has fallen when it is ``fall_distance`` from its pose at
    release, or has touched the gripper at no step for ``contact_loss_time`` (the fall time is
    that of the first step without contact); it slipped at the first step it moved
@@ -241,8 +241,8 @@ class Labeller:
             act = np.flatnonzero(self.sl.grasp >= 0)
             if not len(act):
                 return
-            # grasps still held by the weld step in chunks no longer than the reaction time (a
-            # reaction sensed in a chunk must not act inside it); the others in check_every
+            # closing grasps step in chunks no longer than the reaction time (a reaction sensed
+            # in a chunk must not act inside it); the others in check_every
             closing = self._reacting(act)
             every = int(self.cfg.check_every)
             for rows, k in ((act[closing], min(every, self.n.settle)), (act[~closing], every)):
@@ -392,10 +392,12 @@ class Labeller:
         return done.all(axis=2)
 
     def _reacting(self, act: np.ndarray) -> np.ndarray:
-        """(n,) grasps whose next chunk must be no longer than the reaction time: held by the
-        weld, or (transfer) a hold actuator still closing before the test ends."""
+        """(n,) grasps whose next chunk must be no longer than the reaction time: closing (the
+        contact threshold not yet met: its release is a reaction), or (transfer) a hold actuator
+        still closing before the test ends. Once the threshold is met the weld's release and
+        gravity come at scheduled steps, which a chunk of any length plays step by step."""
         sl = self.sl
-        out = sl.step[act] < sl.release[act]
+        out = sl.contact[act] < 0
         if self.mode == "transfer":
             waiting = np.any((sl.freeze[act] == INF) & self.hold_act, axis=1)
             out |= waiting & (sl.direction[act] < 0) & (sl.step[act] < sl.end[act])
