@@ -215,7 +215,8 @@ def test_label_shard_states_the_simulated_object_and_settings(tmp_path, franka):
     obj = box(100.0)
     gen = _generate_shard(tmp_path, franka, obj, np.tile(CENTRED, (3, 1)))
     cfg = override(Config(), objects__density=3000.0, objects__friction=0.3,
-                   simulation__noslip_iterations=3, disturbance__enabled=False)
+                   simulation__noslip_iterations=3, simulation__float_inertia=2.0,
+                   disturbance__enabled=False)
     s = read_shard(label_pair(gen, cfg, tmp_path / "l"))
     assert s.object["density"] == 3000.0 and s.object["friction"] == 0.3
     assert s.object["mass"] == pytest.approx(3000.0 * BOX ** 3, rel=0.02)
@@ -223,6 +224,7 @@ def test_label_shard_states_the_simulated_object_and_settings(tmp_path, franka):
     assert np.allclose(s.object["inertia"], 30 * np.asarray(obj.inertia))
     assert s.attrs["sim_noslip_iterations"] == 3 and s.attrs["sim_cone"] == "elliptic"
     assert s.attrs["sim_pyramid_friction"] == "circumscribed"
+    assert s.attrs["sim_float_inertia"] == 2.0 and s.attrs["sim_balance_time"] == cfg.simulation.balance_time
     assert s.attrs["sim_solver"] == "Newton" and s.attrs["physics_dt"] == cfg.simulation.timestep
     assert s.attrs["disturbance_enabled"] == 0
     assert s.attrs["disturbance_onset"] == "momentum" and s.attrs["disturbance_onset_momentum"] > 0

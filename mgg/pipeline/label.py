@@ -50,7 +50,8 @@ def simulation_attrs(cfg: Config) -> dict[str, Any]:
     attrs: dict[str, Any] = {"physics_dt": float(sim.timestep)}
     for k in ("backend", "cone", "pyramid_friction", "solver", "integrator", "iterations", "noslip_iterations",
               "impratio", "condim", "multiccd", "gravity", "test_time", "settle_time",
-              "rest_time", "steady_time", "max_penetration", "contact_mass", "transfer_release"):
+              "rest_time", "steady_time", "balance_time", "float_inertia", "max_penetration", "contact_mass",
+              "transfer_release"):
         v = getattr(sim, k)
         attrs[f"sim_{k}"] = v if isinstance(v, str) else (int(v) if isinstance(v, (bool, int)) else float(v))
     attrs["disturbance_enabled"] = int(dist.enabled)
