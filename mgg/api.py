@@ -386,6 +386,8 @@ def continue_after_verdict(scene: Scene, data: Any, q0: np.ndarray, mode: str,
         ctrl = np.where(held, q[scene.act_joint], ctrl)
     data.ctrl[:] = ctrl
     data.eq_active[scene.hold_eq] = 0
+    if scene.float_eq >= 0:
+        data.eq_active[scene.float_eq] = 0
     data.xfrc_applied[:] = 0.0
     n = max(0, int(round(seconds / m.opt.timestep)))
     out = np.empty((n, m.nq))
