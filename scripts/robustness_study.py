@@ -45,6 +45,8 @@ def main() -> None:
                     help="simulation.contact_mass [kg] (default: the config's; 0: off)")
     ap.add_argument("--rate", type=float, default=None,
                     help="disturbance.rate [N/s] (default: the config's)")
+    ap.add_argument("--cap", type=float, default=None,
+                    help="disturbance.cap [N] (default: the config's)")
     ap.add_argument("--onset-momentum", type=float, default=None,
                     help="disturbance.onset_momentum [N s] (default: the config's)")
     ap.add_argument("--onset", choices=["momentum", "seen"], default=None,
@@ -60,6 +62,8 @@ def main() -> None:
                                                                         **parse_sets(args.set)))
     if args.rate is not None:
         base = dataclasses.replace(base, disturbance=dataclasses.replace(base.disturbance, rate=args.rate))
+    if args.cap is not None:
+        base = dataclasses.replace(base, disturbance=dataclasses.replace(base.disturbance, cap=args.cap))
     if args.onset_momentum is not None:
         base = dataclasses.replace(base, disturbance=dataclasses.replace(
             base.disturbance, onset_momentum=args.onset_momentum))
