@@ -60,16 +60,9 @@ def main() -> None:
 
         base = dataclasses.replace(base, simulation=dataclasses.replace(base.simulation,
                                                                         **parse_sets(args.set)))
-    if args.rate is not None:
-        base = dataclasses.replace(base, disturbance=dataclasses.replace(base.disturbance, rate=args.rate))
-    if args.cap is not None:
-        base = dataclasses.replace(base, disturbance=dataclasses.replace(base.disturbance, cap=args.cap))
-    if args.onset_momentum is not None:
-        base = dataclasses.replace(base, disturbance=dataclasses.replace(
-            base.disturbance, onset_momentum=args.onset_momentum))
-    if args.onset is not None:
-        base = dataclasses.replace(base, disturbance=dataclasses.replace(base.disturbance,
-                                                                         onset=args.onset))
+    given = {k: getattr(args, k) for k in ("rate", "cap", "onset_momentum", "onset")}
+    base = dataclasses.replace(base, disturbance=dataclasses.replace(
+        base.disturbance, **{k: v for k, v in given.items() if v is not None}))
     if args.contact_mass is not None:
         base = dataclasses.replace(base, simulation=dataclasses.replace(base.simulation,
                                                                         contact_mass=args.contact_mass))
