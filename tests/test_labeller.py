@@ -173,8 +173,6 @@ def test_less_friction_and_more_weight_lower_robustness(franka):
 def test_a_heavier_object_that_holds_resists_less(franka):
     # the force is taken where the slide began (disturbance.onset = "momentum"): a 2 cm slip
     # is seen later on a 2.5 kg cube than on a 12.5 g one, by when the ramp has grown more
-    # (pushed toward the palm, against gravity, a heavier object resists more by its extra
-    # weight: these pinches' weakest direction is another one)
     poses = face_on(poses_around_centre(10, seed=5))
     joints = np.tile(OPEN, (len(poses), 1))
     dist = DisturbanceConfig(rate=200.0, cap=60.0)
