@@ -686,7 +686,7 @@ class Labeller:
         sl = self.sl
         free = min(sl.float_at[s], sl.unweld[s])  # the object floats from here to the release
         self.schedule[int(sl.grasp[s])] = {
-            "float": int(free) if 0 <= free < min(sl.release[s], INF) else -1,
+            "float": int(free) if 0 <= free < sl.release[s] else -1,
             "release": int(sl.release[s]) if 0 <= sl.release[s] < INF else -1,
             "falloff_steps": int(sl.step[s]), **extra}
 

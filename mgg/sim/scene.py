@@ -306,7 +306,6 @@ def _gripper_spec(gripper: Any, sim: SimulationConfig) -> tuple[Any, Any, np.nda
 def _add_object_and_hold(spec: Any, obj: Any, sim: SimulationConfig, mu: float) -> None:
     """The object's free body (contact priority, condim, friction, solref / solimp), the
     mocap anchor and the weld that holds the object to it while the fingers close."""
-    import mujoco
 
     from mgg.objects.body import add_object_body
 
@@ -320,7 +319,22 @@ def _add_object_and_hold(spec: Any, obj: Any, sim: SimulationConfig, mu: float) 
         g.solref = contact_solref(sim, float(obj.mass))
         g.solimp = contact_solimp(sim, float(obj.mass))
     spec.worldbody.add_body(name=ANCHOR_BODY, mocap=True)
-    weld = spec.add_equality(name=HOLD_WELD)
+    _object_weld(spec, HOLD_WELD, constraint_solref(sim), _HOLD_SOLIMP)
+    if sim.float_inertia > 1:
+        # a weld of zero stiffness and damping asks for zero acceleration; its impedance d
+        # grants (1 - d) of the acceleration the other forces would give: the object answers
+        # them as if 1 / (1 - d) times as heavy (its weight is balanced apart)
+        d = min(1.0 - 1.0 / float(sim.float_inertia), _MAX_IMPEDANCE)
+        ease = _object_weld(spec, FLOAT_WELD, (-1e-9, 0.0),  # direct form: a_ref = 0
+                            (d, d, 0.001, 0.5, 2.0))
+        ease.active = False
+
+
+def _object_weld(spec: Any, name: str, solref: Any, solimp: Any) -> Any:
+    """A weld of the object to its anchor at their identity relative pose."""
+    import mujoco
+
+    weld = spec.add_equality(name=name)
     weld.type = mujoco.mjtEq.mjEQ_WELD
     weld.objtype = mujoco.mjtObj.mjOBJ_BODY
     weld.name1 = OBJECT_BODY
@@ -329,22 +343,9 @@ def _add_object_and_hold(spec: Any, obj: Any, sim: SimulationConfig, mu: float) 
     data[6] = 1.0  # relative pose: identity (the object coincides with the anchor)
     data[10] = 1.0  # torquescale
     weld.data = data
-    weld.solref = constraint_solref(sim)
-    weld.solimp = _HOLD_SOLIMP
-    if sim.float_inertia > 1:
-        # a weld of zero stiffness and damping asks for zero acceleration; its impedance d
-        # grants (1 - d) of the acceleration the other forces would give: the object answers
-        # them as if 1 / (1 - d) times as heavy (its weight is balanced apart)
-        ease = spec.add_equality(name=FLOAT_WELD)
-        ease.type = mujoco.mjtEq.mjEQ_WELD
-        ease.objtype = mujoco.mjtObj.mjOBJ_BODY
-        ease.name1 = OBJECT_BODY
-        ease.name2 = ANCHOR_BODY
-        ease.data = data
-        ease.active = False
-        ease.solref = [-1e-9, 0.0]  # direct form (-stiffness, -damping): a_ref = 0
-        d = min(1.0 - 1.0 / float(sim.float_inertia), _MAX_IMPEDANCE)
-        ease.solimp = [d, d, 0.001, 0.5, 2.0]
+    weld.solref = list(solref)
+    weld.solimp = list(solimp)
+    return weld
 
 
 def _joint_indices(model: Any, gripper: Any) -> tuple[list[int], list[int]]:

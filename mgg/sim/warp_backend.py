@@ -224,8 +224,7 @@ class WarpBackend(Backend):
         eq = np.broadcast_to(self._eq0, (self.slots, k, m.neq)).copy()
         eq[:, :, sc.hold_eq] = True
         eq[slots, :, sc.hold_eq] = hold == WELD_HOLD
-        if sc.float_eq >= 0:
-            eq[:, :, sc.float_eq] = False
+        if sc.float_eq >= 0:  # inactive elsewhere (eq_active0)
             eq[slots, :, sc.float_eq] = hold == WELD_EASE
         xfrc = np.zeros((self.slots, k, m.nbody, 6), dtype=np.float32)
         # (force, torque) as in MuJoCo: MuJoCo Warp's get_data_into copies it unchanged
