@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from mgg.config import Config
+from mgg.errors import ConfigError
 from mgg.grippers.registry import get_gripper
 from mgg.io.shards import read_shard
 from mgg.objects.loaders import find_object
@@ -76,6 +77,14 @@ def parse_sets(items: list[str]) -> dict:
     return out
 
 
+def checked(cfg: Config, script: str) -> Config:
+    """``cfg`` validated as a config file would be: a bad value is one line and exit 1."""
+    try:
+        return cfg.validate()
+    except ConfigError as e:
+        raise SystemExit(f"{script}: {e}") from None
+
+
 def print_by_quality(flips: np.ndarray, epsilon: np.ndarray, energy: np.ndarray) -> None:
     """One line: the flips among force-closure grasps and the others, and per energy quartile."""
     fc = epsilon > 0
@@ -125,6 +134,7 @@ def main() -> None:
     cfg = Config()
     if args.set:
         cfg = dataclasses.replace(cfg, simulation=dataclasses.replace(cfg.simulation, **parse_sets(args.set)))
+    cfg = checked(cfg, "label_study")
     variants = [v for v in args.variants.split(",") if v]
     check_inputs(args, variants)
     total = {v: [0, 0, 0] for v in variants}  # grasps, held agree, status agree

@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from label_study import checked, parse_sets  # this script's folder is on the path
 
 from mgg.config import Config
 from mgg.grippers.registry import get_gripper, gripper_order
@@ -56,8 +57,6 @@ def main() -> None:
     args = ap.parse_args()
     base = Config()
     if args.set:
-        from label_study import parse_sets  # this script's folder is on the path
-
         base = dataclasses.replace(base, simulation=dataclasses.replace(base.simulation,
                                                                         **parse_sets(args.set)))
     given = {k: getattr(args, k) for k in ("rate", "cap", "onset_momentum", "onset")}
@@ -66,6 +65,7 @@ def main() -> None:
     if args.contact_mass is not None:
         base = dataclasses.replace(base, simulation=dataclasses.replace(base.simulation,
                                                                         contact_mass=args.contact_mass))
+    base = checked(base, "robustness_study")
     variants = {"base": base,
                 "low_mu": dataclasses.replace(base, objects=dataclasses.replace(base.objects, friction=args.friction)),
                 "heavy": dataclasses.replace(base, objects=dataclasses.replace(base.objects, density=args.density))}
