@@ -5,7 +5,8 @@ test at the default settings, at a lower friction and at a higher density. Print
 gripper: held grasps, robustness quantiles, the largest share of held grasps tied at one
 robustness value (within 1 %), the share at the cap; the median robustness at friction 0.5
 and 0.2 (over the grasps held at 0.5); and, over the grasps that hold at both densities, the
-share whose robustness is lower (or equal) for the heavier object.
+share whose robustness is lower (or equal) for the heavier object and their median robustness
+light and heavy.
 
     python scripts/robustness_study.py /tmp/cands/generate /tmp/cands2/generate --n 100
 """
@@ -93,7 +94,8 @@ def main() -> None:
     print(f"\nrobustness [N] of held grasps (cap {cap:g} N); friction 0.5 -> {args.friction}; "
           f"density {base.objects.density:g} -> {args.density:g} kg/m^3")
     print(f"{'gripper':10s} {'held':>5s} {'p10':>6s} {'p50':>6s} {'p90':>6s} {'max tie %':>9s} "
-          f"{'at cap %':>8s} {'p50 mu .5':>9s} {'p50 mu lo':>9s} {'both held':>9s} {'heavier lower %':>15s}")
+          f"{'at cap %':>8s} {'p50 mu .5':>9s} {'p50 mu lo':>9s} {'both held':>9s} {'heavier lower %':>15s} "
+          f"{'p50 light':>9s} {'p50 heavy':>9s}")
     for g in gripper_order(per):
         a = {k: np.concatenate(v) for k, v in per[g].items()}
         r = a["base"]
@@ -101,11 +103,13 @@ def main() -> None:
             print(f"{g:10s} {0:5d}")
             continue
         q = np.quantile(r, (0.1, 0.5, 0.9))
-        lower = (np.mean(a["heavy_both"] <= a["light_both"] + 1e-9) * 100
-                 if a["heavy_both"].size else float("nan"))
+        both = a["heavy_both"].size
+        lower = np.mean(a["heavy_both"] <= a["light_both"] + 1e-9) * 100 if both else float("nan")
+        m_light, m_heavy = ((np.median(a["light_both"]), np.median(a["heavy_both"])) if both
+                            else (float("nan"), float("nan")))
         print(f"{g:10s} {r.size:5d} {q[0]:6.1f} {q[1]:6.1f} {q[2]:6.1f} {tie_share(r):9.1f} "
               f"{100 * np.mean(r >= cap * (1 - 1e-6)):8.1f} {np.median(r):9.1f} "
-              f"{np.median(a['low_mu']):9.1f} {a['heavy_both'].size:9d} {lower:15.1f}")
+              f"{np.median(a['low_mu']):9.1f} {both:9d} {lower:15.1f} {m_light:9.1f} {m_heavy:9.1f}")
     # per direction of the push (palm frame; +z from the palm toward the object, along gravity
     # in the fall-off test): the share of grasps held at both densities whose heavier object
     # resists less or equal, and the median force of each
