@@ -117,7 +117,8 @@ def show_cmd(object_id: str, set_spec: str, out: str, size: tuple[int, int], fmt
     """
     from mgg.objects.loaders import find_object
     from mgg.objects.prepare import prepare_object
-    from mgg.objects.show import render_object, write_png
+    from mgg.objects.show import render_object
+    from mgg.report.png import write_png
 
     w, h = size
     cfg = _objects_cfg(config, scale)
