@@ -63,6 +63,26 @@ def _refused(port: int) -> bool:
         return True
 
 
+def _accepts(host: str, port: int) -> bool:
+    try:
+        with socket.create_connection((host, port), timeout=2):
+            return True
+    except OSError:
+        return False
+
+
+def _outside_address() -> str | None:
+    """An address of this machine other than loopback (None if it has none): a UDP socket's
+    source address towards a private address, which sends nothing."""
+    try:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.connect(("10.255.255.255", 1))
+            address = s.getsockname()[0]
+    except OSError:
+        return None
+    return None if address.startswith("127.") or address == "0.0.0.0" else address
+
+
 def _chromium_screenshot(url: str, out: Path, wait_for: tuple[str, ...], seconds: float = 90.0
                          ) -> list[str]:
     """Load ``url`` in headless chromium (software WebGL), wait until every ``wait_for`` text
@@ -169,6 +189,14 @@ def test_panel_steps_through_grasps(shard):
     try:
         assert ready.wait(120)
         assert "rank 0" in state.lines[1]
+        # served to this machine only (the viewer has no authentication)
+        end = time.monotonic() + 30
+        while not _accepts("127.0.0.1", port):
+            assert time.monotonic() < end, "the viewer never listened on 127.0.0.1"
+            time.sleep(0.2)
+        outside = _outside_address()
+        if outside is not None:
+            assert not _accepts(outside, port), f"the viewer is reachable at {outside}:{port}"
         for ask, want in ((1, 1), (-1, len(grasps) - 1)):  # next; previous from the first wraps
             state.ask(ask)
             end = time.monotonic() + 60

@@ -16,6 +16,7 @@ gripper, object, status, fall time and robustness, now and as stored.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
@@ -185,43 +186,67 @@ def _fmt(v: Any) -> str:
     return f"{float(v):.3f}" if isinstance(v, (float, np.floating)) else str(v)
 
 
+#: the interface ``mgg view`` serves on unless told otherwise: this machine only (MuJoCo's web
+#: viewer has no authentication, and its page accepts model files dropped onto it)
+DEFAULT_HOST = "127.0.0.1"
+
+
+@contextlib.contextmanager
+def _bound_to(host: str):
+    """MuJoCo's web viewer binds every interface ("::") and has no setting for it: while this
+    is active its listening socket is bound to ``host`` instead, and its banner says so."""
+    from mujoco.studio import web_viewer
+    from mujoco.studio.web import web_server
+
+    bind, banner = web_server.bind_public_socket, web_viewer._print_url_banner
+    web_server.bind_public_socket = lambda _host, port=0: bind(host, port)
+    web_viewer._print_url_banner = lambda _host, port: banner(host, port)
+    try:
+        yield
+    finally:
+        web_server.bind_public_socket, web_viewer._print_url_banner = bind, banner
+
+
 def serve(grasps: list[Grasp], port: int, cfg: str | None = None, after: float = 0.5,
           allow_mesh_change: bool = False, seconds: float | None = None,
           ready: threading.Event | None = None, stop: threading.Event | None = None,
           start: int = 0, state: ViewState | None = None,
-          on_ready: Any = None) -> None:
-    """Serve the viewer on ``port`` until ``stop`` or ``seconds`` (then close it); ``ready``
-    is set and ``on_ready()`` called once the first grasp's scene is sent (a page loaded
-    before that shows an empty scene); ``state`` is the panel's (made here when None)."""
+          on_ready: Any = None, host: str = DEFAULT_HOST) -> None:
+    """Serve the viewer on ``host``:``port`` until ``stop`` or ``seconds`` (then close it);
+    ``ready`` is set and ``on_ready()`` called once the first grasp's scene is sent (a page
+    loaded before that shows an empty scene); ``state`` is the panel's (made here when None)."""
     from mujoco.studio import launch_web, viewer_protocol
 
     state = state if state is not None else ViewState(len(grasps), current=start)
     config = viewer_protocol.ViewerConfig(gfx="web", http_port=port, title="mgg view")
     player = GraspPlayer(grasps, state, cfg, after, allow_mesh_change)
     player.prepare(start)  # the slow part, before the page is served
-    handle = launch_web.launch(config, plugins=[_panel_plugin(state)])
-    try:
-        player.publish(handle)
-        if ready is not None:
-            ready.set()
-        if on_ready is not None:
-            on_ready()
-        dt = float(player.scene.model.opt.timestep)
-        t0 = end = time.monotonic()
-        end = t0 + seconds if seconds is not None else float("inf")
-        while handle.is_running() and time.monotonic() < end and not (stop and stop.is_set()):
-            ask = state.take()
-            if ask is not None:
-                player.load(handle, ask)
-                t0 = time.monotonic()
-            k = int((time.monotonic() - t0) / dt)
-            if k >= len(player.frames) + int(1.0 / dt):  # a second's pause, then again
-                t0, k = time.monotonic(), 0
-            player.show(k)
-            handle.sync()
-            time.sleep(1.0 / 60.0)
-    finally:
-        handle.close()
+    # the viewer binds its socket in its own thread, some time after launch: the binding stays
+    # redirected until it is closed
+    with _bound_to(host):
+        handle = launch_web.launch(config, plugins=[_panel_plugin(state)])
+        try:
+            player.publish(handle)
+            if ready is not None:
+                ready.set()
+            if on_ready is not None:
+                on_ready()
+            dt = float(player.scene.model.opt.timestep)
+            t0 = end = time.monotonic()
+            end = t0 + seconds if seconds is not None else float("inf")
+            while handle.is_running() and time.monotonic() < end and not (stop and stop.is_set()):
+                ask = state.take()
+                if ask is not None:
+                    player.load(handle, ask)
+                    t0 = time.monotonic()
+                k = int((time.monotonic() - t0) / dt)
+                if k >= len(player.frames) + int(1.0 / dt):  # a second's pause, then again
+                    t0, k = time.monotonic(), 0
+                player.show(k)
+                handle.sync()
+                time.sleep(1.0 / 60.0)
+        finally:
+            handle.close()
 
 
 @click.command("view")
@@ -231,19 +256,23 @@ def serve(grasps: list[Grasp], port: int, cfg: str | None = None, after: float =
 @click.option("--rank", "rank", type=int, default=None, help="Start at the grasp of this rank.")
 @click.option("--port", type=int, default=8080, show_default=True,
               help="HTTP port of the viewer (http://localhost:PORT/).")
+@click.option("--host", default=DEFAULT_HOST, show_default=True,
+              help="Interface to serve on: this machine only by default (forward the port to "
+                   "reach it from elsewhere); '::' or '0.0.0.0' serves every interface, to "
+                   "anyone who can reach this machine (the viewer has no authentication).")
 @click.option("--after", type=float, default=0.5, show_default=True,
               help="[s] how long each replay goes on past the verdict.")
 @config_option("Config whose simulation settings to use (default: the one stored in each shard).")
 @click.option("--allow-mesh-change", is_flag=True, default=False,
               help="View grasps even if an object's mesh differs from the shard's.")
-def view_cmd(source: Path, stage: str, rank: int | None, port: int, after: float,
+def view_cmd(source: Path, stage: str, rank: int | None, port: int, host: str, after: float,
              config: str | None, allow_mesh_change: bool) -> None:
     """Step through the grasps of RUN_OR_SHARD in MuJoCo's viewer, in a browser.
 
     Each grasp's fall-off test is replayed step by step, as the labeller ran it, and a little
     past its verdict; a panel steps to the previous / next grasp or one by number and shows
-    status, fall time and robustness. The page is served on every interface of this machine
-    (MuJoCo's web viewer has no authentication): from elsewhere forward the port,
+    status, fall time and robustness. The page is served to this machine only (MuJoCo's web
+    viewer has no authentication; --host widens it): from elsewhere forward the port,
     e.g. ssh -L 8080:localhost:8080 HOST. Ctrl-C stops it.
 
     Example: mgg view runs/quick/label/franka/mug.h5 --port 8080
@@ -269,7 +298,7 @@ def view_cmd(source: Path, stage: str, rank: int | None, port: int, after: float
     old = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         serve(grasps, port, config, after, allow_mesh_change, start=start, stop=stop,
-              on_ready=announce)
+              on_ready=announce, host=host)
     finally:
         for s, h in old.items():
             signal.signal(s, h)
