@@ -373,7 +373,8 @@ class DisturbanceConfig:
 
     From the held state, a force on the object's centre of mass grows at ``rate`` along each
     of six directions (+-x, +-y, +-z of the palm frame) until the object slips (the fall-off
-    test's slip rule) or the force reaches ``cap``; the largest force held per direction is
+    test's slip rule) or the force has been at ``cap`` for ``hold_time``; the largest force
+    held per direction is
     the label ``disturbance``, the smallest of the six ``robustness``.
     """
 
@@ -388,11 +389,16 @@ class DisturbanceConfig:
     # ramp has grown more. "seen": the force when the slip is seen.
     onset: Literal["momentum", "seen"] = "momentum"
     onset_momentum: float = 0.0005  # [N s]
+    # [s] the force is kept at the cap this long: a grasp holds the cap only if the object does
+    # not slip under it meanwhile (a heavy object sliding under the ramp can take longer than
+    # the ramp to slip 2 cm; it slipped from where its slide began)
+    hold_time: float = 0.1
 
     def validate(self) -> None:
         _check_range("disturbance", "rate", self.rate, 0, None, lo_open=True)
         _check_range("disturbance", "cap", self.cap, 0, 1e5, lo_open=True)
         _check_range("disturbance", "onset_momentum", self.onset_momentum, 0, None, lo_open=True)
+        _check_range("disturbance", "hold_time", self.hold_time, 0, 10)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -147,6 +147,22 @@ def face_on(poses: np.ndarray) -> np.ndarray:
     return p
 
 
+@pytest.mark.parametrize(("density", "over"), [(100.0, 1.2), (3000.0, 1.5)])
+def test_a_cap_above_the_friction_is_not_held(franka, density, over):
+    # with the cap 20-50 % above mu (F1 + F2), the pull along the pads exceeds the friction
+    # before the ramp ends, but the cube has slid little by then (the excess over its mass,
+    # for the few ms left of the ramp): kept at the cap, it slips, and what it held is the
+    # friction, where its slide began, not the cap (without the kept cap: 16.8 and 21.0 N)
+    mu = 0.1
+    scene = build_scene(franka, box(density, mu), friction=mu)
+    squeeze = _squeeze(scene, OPEN)
+    dist = DisturbanceConfig(rate=200.0, cap=over * mu * squeeze)
+    r = label_batch(scene, CENTRED[None], OPEN[None], disturbance=dist)
+    assert r.status[0] == "held"
+    np.testing.assert_allclose(r.disturbance[0, :2], mu * squeeze, rtol=0.1)
+    assert np.all(r.disturbance[0, :2] < dist.cap)
+
+
 def test_less_friction_and_more_weight_lower_robustness(franka):
     poses = face_on(poses_around_centre(10, seed=5))
     joints = np.tile(OPEN, (len(poses), 1))
@@ -170,10 +186,14 @@ def test_less_friction_and_more_weight_lower_robustness(franka):
     assert np.all(base.robustness[~held] == 0.0) and np.all(base.disturbance[~held] == 0.0)
 
 
-def test_a_heavier_object_that_holds_resists_less(franka):
+@pytest.mark.parametrize("seed", [5, 6])
+def test_a_heavier_object_that_holds_resists_less(franka, seed):
     # the force is taken where the slide began (disturbance.onset = "momentum"): a 2 cm slip
-    # is seen later on a 2.5 kg cube than on a 12.5 g one, by when the ramp has grown more
-    poses = face_on(poses_around_centre(10, seed=5))
+    # is seen later on a 2.5 kg cube than on a 12.5 g one, by when the ramp has grown more;
+    # and a slide still going on when the ramp reaches the cap is no hold of the cap
+    # (disturbance.hold_time: with seed 6 a 2.5 kg cube slid from 32 N and was at 60 N
+    # reported as holding the 60 N cap, more than its 12.5 g one's 47 N)
+    poses = face_on(poses_around_centre(10, seed=seed))
     joints = np.tile(OPEN, (len(poses), 1))
     dist = DisturbanceConfig(rate=200.0, cap=60.0)
     light, heavy = (label_batch(build_scene(franka, box(rho)), poses, joints, disturbance=dist)

@@ -59,6 +59,7 @@ def simulation_attrs(cfg: Config) -> dict[str, Any]:
     attrs["disturbance_cap"] = float(dist.cap)
     attrs["disturbance_onset"] = str(dist.onset)
     attrs["disturbance_onset_momentum"] = float(dist.onset_momentum)
+    attrs["disturbance_hold_time"] = float(dist.hold_time)
     return attrs
 
 

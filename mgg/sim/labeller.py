@@ -36,8 +36,9 @@ paper) a disturbance test:
 4. **disturbance** (held grasps, ``disturbance.enabled``): from the held state, a force on the
    object's centre of mass grows at ``rate`` along each of the palm frame's +-x, +-y, +-z in
    turn, the state restored before each, until the object slips (moves ``slip_distance``,
-   turns ``slip_angle`` or loses contact for ``contact_loss_time``) or the force reaches
-   ``cap``. The largest force held per direction is ``disturbance``: the ramp's force when the
+   turns ``slip_angle`` or loses contact for ``contact_loss_time``) or the force has reached
+   ``cap`` and stayed there for ``hold_time`` without a slip. The largest force held per
+   direction is ``disturbance``: the ramp's force when the
    slide that ended in the slip began (``onset`` "momentum": after the last step at which the
    object was still relative to a contact link touching it, its momentum relative to the link
    under ``onset_momentum``; "seen": when the slip was seen); their minimum ``robustness``.
@@ -99,17 +100,19 @@ class _Steps:
     loss: int
     rest: int  # 0: never stop early
     steady: int  # steps of the steady window; 0: no steady rule
-    cap: int  # disturbance steps per direction
+    cap: int  # disturbance steps per direction up to the cap
+    hold: int  # ... and then at the cap
     balance: int  # steps floating weightless between the weld's release and gravity
 
     @classmethod
     def of(cls, scene: Scene, dist: DisturbanceConfig | None) -> _Steps:
         c, dt = scene.sim, float(scene.model.opt.timestep)
         cap = int(math.ceil(dist.cap / (dist.rate * dt) - 1e-9)) if dist is not None else 0
+        hold = int(round(dist.hold_time / dt)) if dist is not None else 0
         return cls(settle=max(1, int(round(c.settle_time / dt))),
                    timeout=int(math.ceil(c.contact_timeout / dt - 1e-9)),
                    test=int(round(c.test_time / dt)), loss=max(1, int(round(c.contact_loss_time / dt))),
-                   rest=int(round(c.rest_time / dt)), steady=int(round(c.steady_time / dt)), cap=cap,
+                   rest=int(round(c.rest_time / dt)), steady=int(round(c.steady_time / dt)), cap=cap, hold=hold,
                    balance=int(round(c.balance_time / dt)))
 
 
@@ -592,7 +595,8 @@ class Labeller:
         a = sc.object_qpos
         pos, quat = tr.qpos[:, :, a:a + 3], tr.qpos[:, :, a + 3:a + 7]
         k_rel = steps - sl.dist_start[act][:, None]  # 0 at the first disturbed step
-        valid = k_rel < n.cap
+        end = n.cap + n.hold  # the ramp, then the cap kept
+        valid = k_rel < end
         touch = rules.touching(tr.sensordata, sc.gripper_sensor)
         lost = rules.runs(valid & ~touch, sl.lost_run[act])
         measure = rules.slip_measure(pos, quat, sl.pos0[act], sl.quat0[act], c.slip_distance,
@@ -617,7 +621,7 @@ class Labeller:
                     if t is not None:
                         k = min(k, t)  # the force when the slide began
                 held = min(self.dist.cap, max(0.0, k) * self.dt * self.dist.rate)
-            elif k_rel[i, -1] >= n.cap - 1:
+            elif k_rel[i, -1] >= end - 1:
                 held = float(self.dist.cap)
             else:
                 sl.lost_run[s] = lost[i, -1]
