@@ -459,6 +459,14 @@ def test_cli_list_prepare_show(tmp_path, monkeypatch):
     assert r.exit_code == 0, r.output
     data = png.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 500
+    from mgg.report.png import read_png
+
+    # the mesh (left) and its convex parts (right) seen from the same view: the same silhouette
+    img = read_png(png)
+    lit = img.max(axis=2) > 20  # the object on a black background
+    left, right = lit[:, :160], lit[:, 160:]
+    assert left.sum() > 500
+    assert (left & right).sum() / (left | right).sum() > 0.9
 
 
 def test_object_source_is_plain_data():
