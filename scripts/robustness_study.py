@@ -5,8 +5,10 @@ test at the default settings, at a lower friction and at a higher density. Print
 gripper: held grasps, robustness quantiles, the largest share of held grasps tied at one
 robustness value (within 1 %), the share at the cap; the median robustness at friction 0.5
 and 0.2 (over the grasps held at 0.5); and, over the grasps that hold at both densities, the
-share whose robustness is lower (or equal) for the heavier object and their median robustness
-light and heavy.
+share whose robustness is lower (or equal) for the heavier object, their median robustness light
+and heavy, and the share within the weight difference dW above the light one's (the most the
+extra weight adds to any direction's force: pushed against gravity). ``--same-seat`` also
+disturbs each held grasp from its held state with less friction, and with more weight.
 
     python scripts/robustness_study.py /tmp/cands/generate /tmp/cands2/generate --n 100
 """
@@ -37,32 +39,53 @@ def label(g: str, o: str, poses, joints, cfg: Config):
     return label_batch(scene, poses, joints, "label", jobs=1, disturbance=cfg.disturbance)
 
 
-def label_same_seat(g: str, o: str, poses, joints, cfg: Config, mu: float):
-    """Closed and tested at the config's friction, then disturbed at friction ``mu`` from the
-    held state: the same grasp, in the same seat, with less friction. One grasp at a time (the
-    object's friction is a model parameter, shared by the slots of a batch)."""
+def label_same_seat(g: str, o: str, poses, joints, cfg: Config, mu: float | None = None,
+                    density: float | None = None):
+    """Closed and tested at ``cfg``'s settings, then disturbed from the held state with the
+    object's friction ``mu`` or its density ``density`` instead: the same grasp, in the same
+    seat, with less friction or more weight (mass and inertia, and MuJoCo's constants derived
+    from them, as a heavier object's scene has them). One grasp at a time: these are model
+    parameters, shared by the slots of a batch."""
+    import mujoco
+
     from mgg.sim.labeller import Labeller
     from mgg.sim.scene import pyramid_scale
 
     obj = prepare_object(find_object(o), cfg.objects)
     scene = build_scene(get_gripper(g), obj, cfg.simulation)
+    m, b = scene.model, scene.object_body
     geoms = np.flatnonzero(scene.geom_object)
-    start = scene.model.geom_friction[geoms, 0].copy()
-    low = mu * pyramid_scale(cfg.simulation)
+    start = {"friction": m.geom_friction[geoms, 0].copy(), "mass": float(m.body_mass[b]),
+             "inertia": m.body_inertia[b].copy()}
+    after = dict(start)
+    if mu is not None:
+        after["friction"] = np.full(len(geoms), mu * pyramid_scale(cfg.simulation))
+    if density is not None:
+        heavy = prepare_object(find_object(o), dataclasses.replace(cfg.objects, density=density))
+        hm = build_scene(get_gripper(g), heavy, cfg.simulation).model
+        after["mass"], after["inertia"] = float(hm.body_mass[b]), hm.body_inertia[b].copy()
+    scratch = mujoco.MjData(m)
+
+    def put(v: dict) -> None:
+        m.geom_friction[geoms, 0] = v["friction"]
+        m.body_mass[b], m.body_inertia[b] = v["mass"], v["inertia"]
+        mujoco.mj_setConst(m, scratch)  # the constants MuJoCo derives from the masses
 
     class SameSeat(Labeller):
         def _start(self, *args, **kwargs):
-            self.scene.model.geom_friction[geoms, 0] = start
+            put(start)
+            self.mass = start["mass"]
             return super()._start(*args, **kwargs)
 
         def _held(self, *args, **kwargs):
             super()._held(*args, **kwargs)
-            self.scene.model.geom_friction[geoms, 0] = low  # from the held state on
+            put(after)  # from the held state on
+            self.mass = after["mass"]  # the onset's momentum is the heavier object's
 
     try:
         return SameSeat(scene, "label", cfg.disturbance, "mujoco", jobs=1, batch=1).run(poses, joints)
     finally:
-        scene.model.geom_friction[geoms, 0] = start
+        put(start)
 
 
 def parse_args() -> argparse.Namespace:
@@ -82,8 +105,8 @@ def parse_args() -> argparse.Namespace:
     ap.add_argument("--onset", choices=["momentum", "seen"], default=None,
                     help="disturbance.onset (default: the config's)")
     ap.add_argument("--same-seat", action="store_true",
-                    help="also disturb each grasp held at the config's friction at --friction "
-                         "from its held state (the same seat), one grasp at a time")
+                    help="also disturb each grasp held at the config's settings from its held "
+                         "state (the same seat) at --friction, and at --density; one grasp at a time")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="a simulation setting for every run, e.g. --set steady_time=0; repeatable")
     return ap.parse_args()
@@ -105,21 +128,28 @@ def base_config(args: argparse.Namespace) -> Config:
 
 
 def study_pair(g: str, o: str, poses, joints, variants: dict[str, Config], acc: dict[str, list],
-               same_seat: float | None) -> int:
+               same_seat: tuple[float, float] | None) -> int:
     """Label one pair at every variant and add its figures to ``acc``; the number held."""
     rs = {k: label(g, o, poses, joints, c) for k, c in variants.items()}
     held = rs["base"].status == "held"
+    # what the extra weight can add to a direction's force at most (pushed against gravity)
+    gain = (prepare_object(find_object(o), variants["heavy"].objects).mass
+            - prepare_object(find_object(o), variants["base"].objects).mass) * variants["base"].simulation.gravity
     acc["base"].append(rs["base"].robustness[held])
     acc["low_mu"].append(rs["low_mu"].robustness[held])
     if same_seat is not None:
-        seat = label_same_seat(g, o, poses, joints, variants["base"], same_seat)
-        if not np.array_equal(seat.status, rs["base"].status):  # the same test up to the hold
-            raise SystemExit(f"robustness_study: error: {g}/{o}: the same-seat run's statuses "
-                             "differ from the reference run's")
-        acc["same_seat"].append(np.stack([rs["base"].robustness[held], seat.robustness[held]], axis=1))
+        mu, density = same_seat
+        for key, kw in (("same_seat", {"mu": mu}), ("same_seat_heavy", {"density": density})):
+            seat = label_same_seat(g, o, poses, joints, variants["base"], **kw)
+            if not np.array_equal(seat.status, rs["base"].status):  # the same test up to the hold
+                raise SystemExit(f"robustness_study: error: {g}/{o}: the same-seat run's statuses "
+                                 "differ from the reference run's")
+            acc[key].append(np.stack([rs["base"].robustness[held], seat.robustness[held],
+                                      np.full(int(held.sum()), gain)], axis=1))
     both = held & (rs["heavy"].status == "held")
     acc["heavy_both"].append(rs["heavy"].robustness[both])
     acc["light_both"].append(rs["base"].robustness[both])
+    acc["gain_both"].append(np.full(int(both.sum()), gain))
     acc["heavy_dirs"].append(rs["heavy"].disturbance[both])
     acc["light_dirs"].append(rs["base"].disturbance[both])
     return int(held.sum())
@@ -131,9 +161,9 @@ def print_table(per: dict[str, dict[str, list]], base: Config, args: argparse.Na
           f"density {base.objects.density:g} -> {args.density:g} kg/m^3")
     print(f"{'gripper':10s} {'held':>5s} {'p10':>6s} {'p50':>6s} {'p90':>6s} {'max tie %':>9s} "
           f"{'at cap %':>8s} {'p50 mu .5':>9s} {'p50 mu lo':>9s} {'both held':>9s} {'heavier lower %':>15s} "
-          f"{'p50 light':>9s} {'p50 heavy':>9s}")
+          f"{'p50 light':>9s} {'p50 heavy':>9s} {'<= light + dW %':>15s}")
     for g in gripper_order(per):
-        a = {k: np.concatenate(v) for k, v in per[g].items() if k != "same_seat"}
+        a = {k: np.concatenate(v) for k, v in per[g].items() if not k.startswith("same_seat")}
         r = a["base"]
         if r.size == 0:
             print(f"{g:10s} {0:5d}")
@@ -141,11 +171,13 @@ def print_table(per: dict[str, dict[str, list]], base: Config, args: argparse.Na
         q = np.quantile(r, (0.1, 0.5, 0.9))
         both = a["heavy_both"].size
         lower = np.mean(a["heavy_both"] <= a["light_both"] + 1e-9) * 100 if both else float("nan")
+        within = (np.mean(a["heavy_both"] <= a["light_both"] + a["gain_both"] + 1e-9) * 100 if both
+                  else float("nan"))
         m_light, m_heavy = ((np.median(a["light_both"]), np.median(a["heavy_both"])) if both
                             else (float("nan"), float("nan")))
         print(f"{g:10s} {r.size:5d} {q[0]:6.1f} {q[1]:6.1f} {q[2]:6.1f} {tie_share(r):9.1f} "
               f"{100 * np.mean(r >= cap * (1 - 1e-6)):8.1f} {np.median(r):9.1f} "
-              f"{np.median(a['low_mu']):9.1f} {both:9d} {lower:15.1f} {m_light:9.1f} {m_heavy:9.1f}")
+              f"{np.median(a['low_mu']):9.1f} {both:9d} {lower:15.1f} {m_light:9.1f} {m_heavy:9.1f} {within:15.1f}")
 
 
 def print_directions(per: dict[str, dict[str, list]]) -> None:
@@ -165,15 +197,22 @@ def print_directions(per: dict[str, dict[str, list]]) -> None:
         print(f"{g:10s} " + " ".join(f"{low[k]:5.1f} {ml[k]:5.1f}/{mh[k]:5.1f}" for k in range(len(names))))
 
 
-def print_same_seat(per: dict[str, dict[str, list]], base: Config, mu: float) -> None:
-    print(f"\nthe same seat (held at friction {base.objects.friction:g}, disturbed at {mu:g} from the "
-          "held state): grasps, median robustness, the share that resists less")
+def print_same_seat(per: dict[str, dict[str, list]], base: Config, args: argparse.Namespace) -> None:
+    print(f"\nthe same seat (held at friction {base.objects.friction:g} and {base.objects.density:g} "
+          f"kg/m^3, disturbed from the held state at friction {args.friction:g}, then at "
+          f"{args.density:g} kg/m^3): grasps, median robustness, the share that resists less")
     for g in gripper_order(per):
-        if not per[g]["same_seat"]:
-            continue
-        r = np.concatenate(per[g]["same_seat"])
-        less = 100 * np.mean(r[:, 1] < r[:, 0] - 1e-9) if len(r) else float("nan")
-        print(f"{g:10s} {len(r):5d} {np.median(r[:, 0]):7.1f} -> {np.median(r[:, 1]):6.1f}  lower {less:5.1f} %")
+        cols = []
+        for key in ("same_seat", "same_seat_heavy"):
+            r = np.concatenate(per[g][key]) if per[g][key] else np.zeros((0, 2))
+            if not len(r):
+                continue
+            less = 100 * np.mean(r[:, 1] < r[:, 0] - 1e-9)
+            cols.append(f"{np.median(r[:, 0]):7.1f} -> {np.median(r[:, 1]):6.1f}  lower {less:5.1f} %")
+            if key == "same_seat_heavy":
+                cols[-1] += f", <= light + dW {100 * np.mean(r[:, 1] <= r[:, 0] + r[:, 2] + 1e-9):5.1f} %"
+        if cols:
+            print(f"{g:10s} {len(np.concatenate(per[g]['same_seat'])):5d}   " + "   |".join(cols))
 
 
 def main() -> None:
@@ -190,15 +229,16 @@ def main() -> None:
             poses, joints = d.grasps["pose"][:args.n], d.grasps["joints"][:args.n]
             c0 = time.process_time()
             acc = per.setdefault(g, {k: [] for k in ("base", "low_mu", "heavy_both", "light_both",
-                                                     "heavy_dirs", "light_dirs", "same_seat")})
+                                                     "heavy_dirs", "light_dirs", "gain_both",
+                                                     "same_seat", "same_seat_heavy")})
             held = study_pair(g, o, poses, joints, variants, acc,
-                              args.friction if args.same_seat else None)
+                              (args.friction, args.density) if args.same_seat else None)
             print(f"  {g}/{o}: {len(poses)} candidates, {held} held, "
                   f"{time.process_time() - c0:.1f} cpu-s", flush=True)
     print_table(per, base, args)
     print_directions(per)
     if args.same_seat:
-        print_same_seat(per, base, args.friction)
+        print_same_seat(per, base, args)
 
 
 if __name__ == "__main__":
