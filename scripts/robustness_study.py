@@ -11,6 +11,7 @@ extra weight adds to any direction's force: pushed against gravity). ``--same-se
 disturbs each held grasp from its held state with less friction, and with more weight.
 
     python scripts/robustness_study.py /tmp/cands/generate /tmp/cands2/generate --n 100
+    python scripts/robustness_study.py /tmp/rs5/generate --n 30 --same-seat
 """
 
 from __future__ import annotations
