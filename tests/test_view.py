@@ -219,3 +219,18 @@ def test_view_refuses_a_folder_without_grasps(tmp_path):
 
     r = CliRunner().invoke(cli, ["view", str(tmp_path)])
     assert r.exit_code == 2 and "no label grasps to view" in r.output
+
+
+def test_view_refuses_an_address_it_cannot_serve_on(tmp_path):
+    from click.testing import CliRunner
+
+    from mgg.cli.main import cli
+
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        for args in (["--port", str(port)], ["--host", "256.1.1.1"]):
+            r = CliRunner().invoke(cli, ["view", str(tmp_path), *args])
+            assert r.exit_code == 2 and "cannot serve on --host" in r.output, r.output
+            assert "Traceback" not in r.output and len(r.output.strip().splitlines()) == 1

@@ -19,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
+import socket
 import sys
 import threading
 import time
@@ -207,6 +208,19 @@ def _bound_to(host: str):
         web_server.bind_public_socket, web_viewer._print_url_banner = bind, banner
 
 
+def _check_bindable(host: str, port: int) -> None:
+    """One clear line, before the slow part, if ``host``:``port`` cannot be served on."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    try:
+        with socket.socket(family, socket.SOCK_STREAM) as s:
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            s.bind((host, port))
+    except OSError as e:
+        raise MggError(f"cannot serve on --host {host} --port {port} ({e.strerror or e}); give an "
+                       "address of this machine (127.0.0.1, or :: for every interface) and a free "
+                       "port") from None
+
+
 def serve(grasps: list[Grasp], port: int, cfg: str | None = None, after: float = 0.5,
           allow_mesh_change: bool = False, seconds: float | None = None,
           ready: threading.Event | None = None, stop: threading.Event | None = None,
@@ -282,6 +296,7 @@ def view_cmd(source: Path, stage: str, rank: int | None, port: int, host: str, a
         raise MggError(f"--after {after} is out of range; allowed: 0 to 5 s")
     if not 1 <= port <= 65535:
         raise MggError(f"--port {port} is not a TCP port; allowed: 1 to 65535")
+    _check_bindable(host, port)
     grasps = grasp_list(source, stage)
     start = 0
     if rank is not None:
