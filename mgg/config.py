@@ -374,8 +374,7 @@ class DisturbanceConfig:
     From the held state, a force on the object's centre of mass grows at ``rate`` along each
     of six directions (+-x, +-y, +-z of the palm frame) until the object slips (the fall-off
     test's slip rule) or the force has been at ``cap`` for ``hold_time``; the largest force
-    held per direction is
-    the label ``disturbance``, the smallest of the six ``robustness``.
+    held per direction is the label ``disturbance``, the smallest of the six ``robustness``.
     """
 
     enabled: bool = True

@@ -34,9 +34,12 @@ from mgg.sim.labeller import PALM_DIRECTIONS, label_batch
 from mgg.sim.scene import build_scene
 
 
-def label(g: str, o: str, poses, joints, cfg: Config):
-    obj = prepare_object(find_object(o), cfg.objects)
-    scene = build_scene(get_gripper(g), obj, cfg.simulation)
+def scene_of(g: str, o: str, cfg: Config):
+    return build_scene(get_gripper(g), prepare_object(find_object(o), cfg.objects), cfg.simulation)
+
+
+def label(g: str, o: str, poses, joints, cfg: Config, scene=None):
+    scene = scene_of(g, o, cfg) if scene is None else scene
     return label_batch(scene, poses, joints, "label", jobs=1, disturbance=cfg.disturbance)
 
 
@@ -52,8 +55,7 @@ def label_same_seat(g: str, o: str, poses, joints, cfg: Config, mu: float | None
     from mgg.sim.labeller import Labeller
     from mgg.sim.scene import pyramid_scale
 
-    obj = prepare_object(find_object(o), cfg.objects)
-    scene = build_scene(get_gripper(g), obj, cfg.simulation)
+    scene = scene_of(g, o, cfg)
     m, b = scene.model, scene.object_body
     geoms = np.flatnonzero(scene.geom_object)
     start = {"friction": m.geom_friction[geoms, 0].copy(), "mass": float(m.body_mass[b]),
@@ -62,8 +64,7 @@ def label_same_seat(g: str, o: str, poses, joints, cfg: Config, mu: float | None
     if mu is not None:
         after["friction"] = np.full(len(geoms), mu * pyramid_scale(cfg.simulation))
     if density is not None:
-        heavy = prepare_object(find_object(o), dataclasses.replace(cfg.objects, density=density))
-        hm = build_scene(get_gripper(g), heavy, cfg.simulation).model
+        hm = scene_of(g, o, dataclasses.replace(cfg, objects=dataclasses.replace(cfg.objects, density=density))).model
         after["mass"], after["inertia"] = float(hm.body_mass[b]), hm.body_inertia[b].copy()
     scratch = mujoco.MjData(m)
 
@@ -131,11 +132,13 @@ def base_config(args: argparse.Namespace) -> Config:
 def study_pair(g: str, o: str, poses, joints, variants: dict[str, Config], acc: dict[str, list],
                same_seat: tuple[float, float] | None) -> int:
     """Label one pair at every variant and add its figures to ``acc``; the number held."""
-    rs = {k: label(g, o, poses, joints, c) for k, c in variants.items()}
+    scenes = {k: scene_of(g, o, c) for k, c in variants.items()}
+    rs = {k: label(g, o, poses, joints, c, scenes[k]) for k, c in variants.items()}
     held = rs["base"].status == "held"
     # what the extra weight can add to a direction's force at most (pushed against gravity)
-    gain = (prepare_object(find_object(o), variants["heavy"].objects).mass
-            - prepare_object(find_object(o), variants["base"].objects).mass) * variants["base"].simulation.gravity
+    b = scenes["base"].object_body
+    gain = float(scenes["heavy"].model.body_mass[b] - scenes["base"].model.body_mass[b]) * \
+        variants["base"].simulation.gravity
     acc["base"].append(rs["base"].robustness[held])
     acc["low_mu"].append(rs["low_mu"].robustness[held])
     if same_seat is not None:
